@@ -3,6 +3,9 @@
 #ifndef MC_CLI_H
 #define MC_CLI_H
 
+#include "runtime/core/diag.h"
+#include "runtime/core/skeleton.h"
+
 enum { CLI_OK = 0, CLI_INPUT_ERROR = 1, CLI_USAGE = 2 };
 
 typedef struct {
@@ -11,12 +14,20 @@ typedef struct {
     int (*run)(int argc, char **argv); /* argv[0] is the command name */
 } cli_command;
 
-/* Prints every diagnostic of a sink to stderr and returns CLI_INPUT_ERROR
- * when it holds an error (CLI_OK otherwise). */
-int cli_report(const void *sink);
+/* Prints every diagnostic of a sink to stderr; CLI_INPUT_ERROR when it holds an error. */
+int cli_report(const diag_sink *sink);
 
 /* True when argv has -h or --help. */
 int cli_wants_help(int argc, char **argv);
+
+/* Prints "motionc CMD: message" and the usage text to stderr; returns CLI_USAGE. */
+int cli_usage_error(const char *usage, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* Loads a motion: BVH, or AMC with its ASF skeleton when asf_path is given
+ * (AMC does not store its frame rate: amc_fps, 120 when <= 0).  Output in the
+ * source's units (skel->unit_cm tells them). */
+int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skeleton *skel, motion *mot,
+                    diag_sink *d);
 
 int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);

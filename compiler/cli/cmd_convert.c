@@ -1,0 +1,106 @@
+/* motionc convert — BVH or ASF/AMC in, BVH out; optionally resampled and
+ * retargeted onto another skeleton. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "compiler/cli/cli.h"
+#include "runtime/core/bvh.h"
+#include "runtime/core/retarget.h"
+
+static const char usage[] =
+    "usage: motionc convert IN -o OUT.bvh [--asf FILE] [--in-fps N] [--fps N]\n"
+    "                       [--retarget TARGET.bvh --map MAP]\n"
+    "Reads a BVH (or an AMC with --asf) and writes BVH; ASF/AMC input is written in cm.\n"
+    "  -o FILE            output BVH ('-' for standard output); written atomically\n"
+    "  --asf FILE         the ASF skeleton of an AMC input\n"
+    "  --in-fps N         AMC capture rate (default 120)\n"
+    "  --fps N            resample to N frames per second (slerp)\n"
+    "  --retarget T.bvh   retarget onto the skeleton of T.bvh (its motion is ignored)\n"
+    "  --map FILE         joint map for --retarget: lines 'SOURCE TARGET', '#' comments\n";
+
+static int parse_fps(const char *text, double *out)
+{
+    char *end;
+    double v = strtod(text, &end);
+    if (*end || !(v > 0 && v <= 10000)) return -1;
+    *out = v;
+    return 0;
+}
+
+/* Replaces *m by its retargeting onto the skeleton of target_path. */
+static int retarget_onto(const char *target_path, const char *map_path, skeleton *s, motion *m, diag_sink *d)
+{
+    skeleton ts;
+    motion tm;
+    joint_map map;
+    if (bvh_read_file(target_path, &ts, &tm, d)) return -1;
+    motion_free(&tm);
+    if (joint_map_read_file(map_path, &map, d)) {
+        skel_free(&ts);
+        return -1;
+    }
+    motion out;
+    int rc = retarget_motion(s, m, &ts, &map, &out, d);
+    joint_map_free(&map);
+    if (rc) {
+        skel_free(&ts);
+        return -1;
+    }
+    motion_free(m);
+    skel_free(s);
+    *m = out;
+    *s = ts;
+    return 0;
+}
+
+int cmd_convert(int argc, char **argv)
+{
+    if (cli_wants_help(argc, argv)) {
+        fputs(usage, stdout);
+        return CLI_OK;
+    }
+    const char *in = NULL, *out = NULL, *asf = NULL, *target = NULL, *map = NULL;
+    double in_fps = 0, fps = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int has_value = i + 1 < argc;
+        if (strcmp(a, "-o") == 0 && has_value) out = argv[++i];
+        else if (strcmp(a, "--asf") == 0 && has_value) asf = argv[++i];
+        else if (strcmp(a, "--retarget") == 0 && has_value) target = argv[++i];
+        else if (strcmp(a, "--map") == 0 && has_value) map = argv[++i];
+        else if (strcmp(a, "--in-fps") == 0 && has_value) {
+            if (parse_fps(argv[++i], &in_fps)) return cli_usage_error(usage, "bad --in-fps '%s'", argv[i]);
+        } else if (strcmp(a, "--fps") == 0 && has_value) {
+            if (parse_fps(argv[++i], &fps)) return cli_usage_error(usage, "bad --fps '%s'", argv[i]);
+        } else if (a[0] == '-' && a[1]) return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
+        else if (!in) in = a;
+        else return cli_usage_error(usage, "more than one input file");
+    }
+    if (!in) return cli_usage_error(usage, "no input file");
+    if (!out) return cli_usage_error(usage, "no output file (-o)");
+    if (!target != !map) return cli_usage_error(usage, "--retarget and --map go together");
+
+    diag_sink d;
+    diag_sink_init(&d);
+    skeleton s = {0};
+    motion m = {0};
+    int rc = cli_load_motion(in, asf, in_fps, &s, &m, &d);
+    if (rc == 0 && target) rc = retarget_onto(target, map, &s, &m, &d);
+    if (rc == 0 && fps > 0 && fps != m.fps) {
+        motion resampled;
+        rc = motion_resample(&m, fps, &resampled);
+        if (rc == 0) {
+            motion_free(&m);
+            m = resampled;
+        } else {
+            diag_error(&d, in, 0, 0, "cannot resample to %g fps", fps);
+        }
+    }
+    if (rc == 0) rc = bvh_write_file(out, &s, &m, &d);
+    motion_free(&m);
+    skel_free(&s);
+    int status = cli_report(&d);
+    diag_sink_free(&d);
+    return rc ? CLI_INPUT_ERROR : status;
+}
