@@ -104,7 +104,14 @@ $(B)/gen/lexer.c: grammar/lexer.re $(GEN_PARSER)
 $(B)/gen/parser.c: grammar/parser.y
 	@mkdir -p $(@D)
 	cp $< $(B)/gen/parser.y
-	lemon -q -T/usr/share/lemon/lempar.c $(B)/gen/parser.y
+	lemon -q -T/usr/share/lemon/lempar.c $(B)/gen/parser.y || { rm -f $@ $(B)/gen/parser.h; echo 'lemon: grammar has conflicts or errors' >&2; exit 1; }
+
+# The scene KB schema is authored as SQL (kb/schema.sql) and embedded in the
+# binary as a C string literal ('?' escaped: no trigraphs).
+$(B)/gen/kb_schema.inc: kb/schema.sql
+	@mkdir -p $(@D)
+	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/?/\\?/g' -e 's/^/"/' -e 's/$$/\\n"/' $< > $@.tmp && mv $@.tmp $@
+$(B)/obj/kb/kb_schema.o: $(B)/gen/kb_schema.inc
 
 $(MOTIONC): $(call obj,compiler/cli/main.c) $(LIBS)
 	$(CC) $(LDFLAGS) -o $@ $< $(LIBS) $(LDLIBS)
@@ -146,8 +153,16 @@ check: deps
 # ---------------------------------------------------------------- model, demo, bench
 MODEL := build/models/default.model
 
+# The default model, trained from the capture when missing (or the manifest changed).
+model: $(MODEL)
+$(MODEL): examples/models/default.train
+	@$(MAKE) --no-print-directory B=build/rel all
+	@mkdir -p $(@D)
+	build/rel/motionc train $< -o $@ --mocap $(MOCAP) --quiet
+
 demo: deps
 	@$(MAKE) --no-print-directory B=build/rel all
+	@$(MAKE) --no-print-directory $(MODEL)
 	@bash examples/demo.sh build/rel/motionc $(MOCAP)
 
 BENCH_SRC := $(wildcard tests/bench/bench_*.c)
@@ -163,6 +178,34 @@ bench: deps
 
 .PHONY: build-bench
 build-bench: $(BENCH_BIN)
+
+# ---------------------------------------------------------------- fuzz
+# libFuzzer harness of the lexer + parser, built with clang into $(B)/fuzz/.
+# `make fuzz` runs it for FUZZ_TIME seconds over the seed corpus; new inputs
+# it finds go to $(B)/fuzz/corpus.  Generated and non-grammar sources get -w
+# (gcc's build already holds them to -Werror).
+FUZZ_CC    := clang
+FUZZ_FLAGS := -std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+	-I. -I$(B)/gen -D_POSIX_C_SOURCE=200809L
+FUZZ_DEPS  := runtime/core/diag.c runtime/core/fileio.c
+FUZZ_BIN   := $(B)/fuzz/fuzz_parser
+FUZZ_TIME  ?= 60
+
+$(FUZZ_BIN): tests/fuzz/fuzz_parser.c $(GRAMMAR_SRC) $(FUZZ_DEPS) $(GEN_LEXER) $(GEN_PARSER) $(wildcard grammar/*.h)
+	@mkdir -p $(@D)/obj
+	for f in $(GEN_LEXER) $(GEN_PARSER) $(FUZZ_DEPS); do \
+	  $(FUZZ_CC) $(FUZZ_FLAGS) -w -c $$f -o $(@D)/obj/$$(basename $$f .c).o || exit 1; done
+	$(FUZZ_CC) $(FUZZ_FLAGS) $(WARN) -o $@ tests/fuzz/fuzz_parser.c $(GRAMMAR_SRC) \
+	  $(patsubst %.c,$(@D)/obj/%.o,$(notdir $(GEN_LEXER) $(GEN_PARSER) $(FUZZ_DEPS)))
+
+.PHONY: fuzz-build
+fuzz-build: $(FUZZ_BIN)
+
+fuzz: deps
+	@$(MAKE) --no-print-directory fuzz-build
+	@mkdir -p $(B)/fuzz/corpus
+	$(FUZZ_BIN) -max_total_time=$(FUZZ_TIME) -max_len=4096 -print_final_stats=1 -dict=tests/fuzz/wi.dict \
+	  -artifact_prefix=$(B)/fuzz/ $(B)/fuzz/corpus tests/fuzz/corpus
 
 clean:
 	rm -rf build

@@ -31,5 +31,15 @@ int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skel
 
 int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);
+int cmd_kb(int argc, char **argv);
+int cmd_check(int argc, char **argv);
+int cmd_compile(int argc, char **argv);
+int cmd_parse(int argc, char **argv);
+int cmd_train(int argc, char **argv);
+int cmd_model_info(int argc, char **argv);
+int cmd_sample(int argc, char **argv);
+int cmd_diff(int argc, char **argv);
+int cmd_eval(int argc, char **argv);
+int cmd_render(int argc, char **argv);
 
 #endif

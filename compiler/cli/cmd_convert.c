@@ -16,7 +16,8 @@ static const char usage[] =
     "  --asf FILE         the ASF skeleton of an AMC input\n"
     "  --in-fps N         AMC capture rate (default 120)\n"
     "  --fps N            resample to N frames per second (slerp)\n"
-    "  --retarget T.bvh   retarget onto the skeleton of T.bvh (its motion is ignored)\n"
+    "  --retarget T.bvh   retarget onto the skeleton of T.bvh; its first frame is the\n"
+    "                     target's reference pose (best a standing frame)\n"
     "  --map FILE         joint map for --retarget: lines 'SOURCE TARGET', '#' comments\n";
 
 static int parse_fps(const char *text, double *out)
@@ -28,21 +29,25 @@ static int parse_fps(const char *text, double *out)
     return 0;
 }
 
-/* Replaces *m by its retargeting onto the skeleton of target_path. */
+/* Replaces *m by its retargeting onto the skeleton of target_path, whose first
+ * frame is the target's reference pose (so the output's local rotations are
+ * those of native motions of that skeleton). */
 static int retarget_onto(const char *target_path, const char *map_path, skeleton *s, motion *m, diag_sink *d)
 {
     skeleton ts;
     motion tm;
     joint_map map;
     if (bvh_read_file(target_path, &ts, &tm, d)) return -1;
-    motion_free(&tm);
-    if (joint_map_read_file(map_path, &map, d)) {
+    if (tm.nframes < 1 || joint_map_read_file(map_path, &map, d)) {
+        if (tm.nframes < 1) diag_error(d, target_path, 0, 0, "has no frame to take the reference pose from");
+        motion_free(&tm);
         skel_free(&ts);
         return -1;
     }
     motion out;
-    int rc = retarget_motion(s, m, &ts, &map, &out, d);
+    int rc = retarget_motion_ref(s, m, &ts, &tm, &map, &out, d);
     joint_map_free(&map);
+    motion_free(&tm);
     if (rc) {
         skel_free(&ts);
         return -1;

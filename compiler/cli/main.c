@@ -7,6 +7,15 @@
 static const cli_command commands[] = {
     {"info", "describe a BVH or ASF/AMC motion", cmd_info},
     {"convert", "convert, resample or retarget a motion to BVH", cmd_convert},
+    {"kb", "build a scene knowledge base from scene SQL", cmd_kb},
+    {"check", "parse a plan and resolve it against a scene", cmd_check},
+    {"compile", "compile a plan (--emit=tokens|ast|ir)", cmd_compile},
+    {"parse", "syntax-check a plan; --emit=tokens|ast prints them", cmd_parse},
+    {"train", "build the statistical motion model from a training manifest", cmd_train},
+    {"model-info", "per-primitive statistics of a model (samples, latent dim, AIC, K, loglik)", cmd_model_info},
+    {"sample", "draw and decode motions of one primitive to BVH", cmd_sample},
+    {"diff", "compare two motions by joint positions (golden-motion checks)", cmd_diff},
+    {"eval", "quality figures of a motion: foot slide, ground contact, accelerations", cmd_eval},
 };
 
 static void usage(FILE *out)

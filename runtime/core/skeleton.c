@@ -47,7 +47,9 @@ euler_order skel_rotation_order(const skel_joint *j)
     int axes[3], n = 0;
     for (int c = 0; c < j->nchannels && n < 3; c++)
         if (j->channels[c] >= CHAN_XROT) axes[n++] = j->channels[c] - CHAN_XROT;
-    return n == 3 ? euler_order_of(axes[0], axes[1]) : EULER_ZXY;
+    if (n >= 2) return euler_order_of(axes[0], axes[1]);
+    if (n == 1) return euler_order_of(axes[0], (axes[0] + 1) % 3);
+    return EULER_ZXY;
 }
 
 int motion_init(motion *m, int nframes, int njoints, double fps)

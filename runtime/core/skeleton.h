@@ -22,7 +22,7 @@ typedef struct {
     char name[SKEL_NAME_MAX];
     int parent;                 /* -1 for the root; always < own index */
     vec3 offset;                /* rest offset from the parent */
-    int nchannels;              /* 0, 3 or 6 (any order) */
+    int nchannels;              /* 0..6, any order */
     unsigned char channels[6];  /* skel_channel values, in file order */
     int has_end_site;
     vec3 end_site;              /* End Site offset, when has_end_site */
@@ -47,7 +47,8 @@ void skel_free(skeleton *s);
 int skel_copy(skeleton *dst, const skeleton *src);
 int skel_find(const skeleton *s, const char *name); /* index or -1 */
 int skel_channel_count(const skeleton *s);          /* values per BVH frame */
-/* The Euler order of a joint's rotation channels; EULER_ZXY when it has none. */
+/* The Euler order of a joint's rotation channels, completed with the axes it
+ * lacks when it has only 1 or 2 (so Euler conversions work); ZXY with none. */
 euler_order skel_rotation_order(const skel_joint *j);
 
 /* ---- motion */

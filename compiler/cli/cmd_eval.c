@@ -1,0 +1,58 @@
+/* motionc eval — quality figures of a motion (foot slide, ground, accelerations, constraints). */
+#include <stdio.h>
+#include <string.h>
+
+#include "compiler/cli/cli.h"
+#include "runtime/synth/motion_eval.h"
+
+static const char usage[] =
+    "usage: motionc eval MOTION.bvh [--sidecar OUT.json] [--json]\n"
+    "Quality figures measured on the motion by forward kinematics (cm, s):\n"
+    "  planted-foot slide per foot joint (cm/s), lowest foot point vs the floor y=0\n"
+    "  (max penetration, median float), joint accelerations (max, 99th percentile,\n"
+    "  spike frames above the clip's own distribution); with the synthesis sidecar\n"
+    "  also each action's frames and duration and every constraint's error.\n"
+    "  --sidecar FILE  the JSON sidecar `motionc synth` wrote beside the BVH\n"
+    "  --json          print the figures as JSON\n";
+
+int cmd_eval(int argc, char **argv)
+{
+    if (cli_wants_help(argc, argv)) {
+        fputs(usage, stdout);
+        return CLI_OK;
+    }
+    const char *file = NULL, *sidecar_path = NULL;
+    int json = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--sidecar") == 0 && i + 1 < argc) sidecar_path = argv[++i];
+        else if (strcmp(argv[i], "--json") == 0) json = 1;
+        else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
+        else if (!file) file = argv[i];
+        else return cli_usage_error(usage, "more than one input file");
+    }
+    if (!file) return cli_usage_error(usage, "no input file");
+
+    diag_sink d;
+    diag_sink_init(&d);
+    skeleton s;
+    motion m;
+    sidecar sc;
+    sidecar_init(&sc);
+    meval_report r;
+    int rc = CLI_INPUT_ERROR;
+    if (cli_load_motion(file, NULL, 0, &s, &m, &d) == 0) {
+        if ((!sidecar_path || sidecar_read_file(sidecar_path, &sc, &d) == 0) &&
+            meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
+            if (json) meval_print_json(stdout, &r);
+            else meval_print_text(stdout, &r);
+            meval_free(&r);
+            rc = CLI_OK;
+        }
+        motion_free(&m);
+        skel_free(&s);
+    }
+    if (rc) cli_report(&d);
+    sidecar_free(&sc);
+    diag_sink_free(&d);
+    return rc;
+}

@@ -1,0 +1,95 @@
+/* motion_eval.h — quality figures of a motion (`motionc eval`, the runtime's benchmark).
+ *
+ * Everything is measured on the BVH itself by forward kinematics, in cm and
+ * seconds, so synthesised motion and the training capture are judged alike:
+ *   - planted-foot slide: per foot joint, the mean horizontal speed over the
+ *     frame pairs where the joint stays within MEVAL_PLANT_BAND_CM of its own
+ *     lowest height in the clip (cm/s);
+ *   - ground contact: per frame the lowest foot point (foot and toe joints and
+ *     their End Sites) against the floor y = 0: the deepest penetration and the
+ *     median float (height above the floor, 0 when touching or below);
+ *   - accelerations: per joint the magnitude of the second difference of its
+ *     global position (cm/s^2), max and 99th percentile; a frame's acceleration
+ *     is the largest over its joints, and a spike is a frame above
+ *     median + MEVAL_SPIKE_MADS robust deviations (1.4826 MAD) of the clip's
+ *     own frame accelerations — the seams of badly joined primitives;
+ *   - with a sidecar: per action its frames and duration, and per constraint
+ *     the error recomputed from the motion (the sidecar's own figure beside it).
+ * Feet and hands are found by joint names (runtime/core/body.h). */
+#ifndef MC_MOTION_EVAL_H
+#define MC_MOTION_EVAL_H
+
+#include <stdio.h>
+
+#include "runtime/core/diag.h"
+#include "runtime/core/skeleton.h"
+#include "runtime/synth/sidecar.h"
+
+#define MEVAL_PLANT_BAND_CM 1.0
+#define MEVAL_SPIKE_MADS 10.0
+#define MEVAL_MAX_FEET 4 /* foot and toes, per side */
+#define MEVAL_MAX_SPIKES_LISTED 32
+
+typedef struct {
+    int joint;
+    char name[SKEL_NAME_MAX];
+    int is_toe;
+    double lowest_cm;      /* lowest height over the clip */
+    int planted_pairs;     /* frame pairs (f, f+1) both within the band */
+    double slide_cm_s;     /* mean horizontal speed over those pairs; 0 when none */
+} meval_foot;
+
+typedef struct {
+    char name[SKEL_NAME_MAX];
+    double max_cm_s2, p99_cm_s2;
+    int max_frame;
+} meval_joint_acc;
+
+typedef struct {
+    const sidecar_constraint *src; /* in the sidecar given to meval_run */
+    int joint;                     /* in the skeleton */
+    vec3 achieved;                 /* recomputed, cm */
+    double error_cm;               /* recomputed, over the constrained components */
+} meval_constraint;
+
+typedef struct {
+    const sidecar_action *src;
+    double duration_s;
+    meval_constraint *constraints; /* [src->nconstraints] */
+} meval_action;
+
+typedef struct {
+    int nframes;
+    double fps;
+    /* feet */
+    int nfeet;
+    meval_foot feet[MEVAL_MAX_FEET];
+    double slide_cm_s;        /* mean over the ankle joints (not toes); NAN without feet */
+    /* ground */
+    double lowest_cm;         /* lowest foot point over the clip */
+    double max_penetration_cm;
+    double median_float_cm;
+    /* accelerations (need >= 3 frames, otherwise njoints_acc = 0) */
+    int njoints_acc;
+    meval_joint_acc *acc;
+    double frame_acc_median, frame_acc_max, spike_threshold;
+    int max_acc_frame;
+    int nspikes;
+    int spikes[MEVAL_MAX_SPIKES_LISTED]; /* the first spike frames */
+    /* sidecar (nactions = 0 without one) */
+    size_t nactions;
+    meval_action *actions;
+    double max_constraint_error_cm;
+} meval_report;
+
+/* Evaluates a motion; sc may be NULL.  Errors (-1, one diagnostic naming
+ * file): no frames, a sidecar whose frames or joints do not fit the motion,
+ * out of memory.  The report refers into sc, which must outlive it. */
+int meval_run(const char *file, const skeleton *s, const motion *m, const sidecar *sc, meval_report *r,
+              diag_sink *d);
+void meval_free(meval_report *r);
+
+void meval_print_text(FILE *out, const meval_report *r);
+void meval_print_json(FILE *out, const meval_report *r);
+
+#endif

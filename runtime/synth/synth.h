@@ -1,0 +1,122 @@
+/* synth.h — the synthesis runtime: constraint IR plan → motion on the model
+ * skeleton (D2.2.3 section 2.2, with the lessons of 3.3–3.6).
+ *
+ * A validate-then-run job.  synth_check resolves and checks everything the
+ * run needs (the plan itself, joints in the model skeleton, a primitive set in
+ * the model for every action) and reports every problem; synth_plan only runs
+ * plans that pass it.
+ *
+ * Graph walk (Algorithm 2).  Actions are synthesised in order, each starting
+ * where the previous one ended.  An action's primitives are the model's
+ * primitives of its action name ("walk"; "pickRight" for pick with the right
+ * hand, ...); the walk starts at a start primitive of that set (or, if the model
+ * has none, at any primitive of it), follows the model's graph edges and ends
+ * at an end primitive when the action is complete.
+ *   - Trajectory actions (walk, carry): the hips' floor path is cut into steps
+ *     of the model's median step length; for each step every successor the
+ *     graph offers (standard step, turn step, sidestep, end step) is optimised
+ *     against the step constraint — the hips' floor point and facing at the
+ *     step's end: the point a median step further along the path and the
+ *     path's direction there (the end facing at the path's end) — and the
+ *     cheapest is kept.  The last T = synth_options.window steps are then
+ *     optimised together with the path's end point and end facing.
+ *   - Keyframe actions (pick, place): the reach/retrieve primitives are placed
+ *     where the worker stands; the primitive carrying a keyframe's label is
+ *     optimised so that the joint meets the target at that label, then IK
+ *     editing (ik.h, with joint limits) removes what the model cannot reach,
+ *     blended in and out smoothly.  Attach/detach events get the frames of
+ *     their labels.
+ *   - wait holds the last pose (a composed primitive "hold").
+ *   Other actions (insert, screw, transfer, look_at, turn, sidestep) and
+ *   actions whose primitives the model lacks are refused by synth_check with
+ *   "the model has no primitive for ACTION"; composing them is per action in
+ *   synth.c's dispatch table.
+ *
+ * Latent optimisation per primitive (equation (2)).  Residuals, all in cm or
+ * cm-equivalents so one unit means the same everywhere:
+ *   constraint    (achieved - target) / sigma: SYNTH_SIGMA_STEP_CM for step
+ *                 targets, SYNTH_SIGMA_END_CM for the path's end and keyframes;
+ *                 facing errors count SYNTH_FACING_CM_PER_RAD cm per radian;
+ *   naturalness   the whitened residual L_c^-1 (s - mu_c) of the GMM component
+ *                 c dominant at the initial guess, weight SYNTH_W_NATURAL: its
+ *                 half squared norm is -ln N_c(s) up to a constant, so with
+ *                 weight 1 the objective is eq. (2) with constraint errors
+ *                 treated as Gaussian with the given sigmas;
+ *   seam          continuity with the previous primitive: per joint the
+ *                 difference of the local rotations at the join and of their
+ *                 per-frame change (velocity), as quaternion differences scaled
+ *                 by 2 x the joint's bone length (a rotation of angle a moves
+ *                 the bone's end by about length x a), plus the hips' height;
+ *                 sigmas SYNTH_SIGMA_SEAM_CM and SYNTH_SIGMA_SEAM_VEL_CM.
+ * The initial guess is the best of a cluster-tree beam search (beam
+ * candidates per level) and of seeded GMM samples; Levenberg–Marquardt (the
+ * solver shim) then runs with every latent coordinate bounded to the GMM's
+ * range (component means +- SYNTH_LATENT_BOUND_SD standard deviations).
+ * Jacobians are analytic where the map is linear in s (the hips' floor
+ * displacement of a step, the seam rotations and the naturalness term: the
+ * back projection is linear in the spatial latent for a fixed warp) and
+ * numeric elsewhere (facing, forward kinematics of keyframe joints).
+ *
+ * Seams.  Each primitive is placed so that its first frame's hips floor point
+ * is the previous primitive's last and its heading continues the previous
+ * one; the shared join frame appears once, and the remaining pose and velocity
+ * mismatch is removed by an offset that decays smoothly over
+ * SYNTH_SEAM_BLEND_FRAMES (position and velocity continuous at the join).
+ *
+ * Feet: footlock.h pins the planted foot where the primitives' foot contact
+ * labels say it is down.  Output at the model's frame rate.  Deterministic:
+ * the same plan, model and seed give the same motion and sidecar. */
+#ifndef MC_SYNTH_H
+#define MC_SYNTH_H
+
+#include <stdint.h>
+
+#include "runtime/core/diag.h"
+#include "runtime/core/skeleton.h"
+#include "runtime/synth/ir.h"
+#include "runtime/synth/model.h"
+#include "runtime/synth/sidecar.h"
+
+#define SYNTH_DEFAULT_SEED 1u
+#define SYNTH_SIGMA_STEP_CM 4.0
+#define SYNTH_SIGMA_END_CM 0.5
+#define SYNTH_FACING_CM_PER_RAD 60.0
+#define SYNTH_W_NATURAL 1.0
+#define SYNTH_SIGMA_SEAM_CM 4.0
+#define SYNTH_SIGMA_SEAM_VEL_CM 1.0
+#define SYNTH_LATENT_BOUND_SD 3.0
+#define SYNTH_SEAM_BLEND_FRAMES 10
+
+typedef struct {
+    uint64_t seed;      /* SYNTH_DEFAULT_SEED */
+    int beam;           /* cluster-tree candidates kept per level: 4 */
+    int samples;        /* seeded GMM samples tried beside the tree: 8 */
+    int window;         /* T, steps optimised together at a path's end: 3 */
+    int max_iterations; /* Levenberg–Marquardt iterations per solve: 50 */
+    int ik;             /* IK editing of keyframe residuals: 1 */
+    int footlock;       /* foot locking: 1 */
+} synth_options;
+
+void synth_options_default(synth_options *o);
+
+/* What the run measured (not written to the sidecar: timing is not deterministic). */
+typedef struct {
+    int nframes;
+    int nprims;                 /* primitives decoded */
+    double seconds;             /* the whole synthesis */
+    double prim_seconds_mean;   /* search + optimisation + decoding per primitive */
+    double prim_seconds_max;
+    int solver_failures;        /* solves that fell back to the initial guess */
+} synth_stats;
+
+/* Resolves the plan's joints in the model skeleton and checks the plan and that
+ * the model can synthesise every action.  Reports every error; 0 or -1. */
+int synth_check(const motion_model *m, ir_plan *plan, diag_sink *d);
+
+/* Runs a plan that passed synth_check (it is checked again).  *out receives a
+ * fresh motion (model skeleton, model fps), *sc a fresh sidecar naming
+ * model_file; stats may be NULL.  On failure both are empty.  0 or -1. */
+int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, const synth_options *o, motion *out,
+               sidecar *sc, synth_stats *stats, diag_sink *d);
+
+#endif

@@ -1,0 +1,295 @@
+/* Training on a few real clips (Bandai-Namco walks, HDM05 grabs retargeted):
+ * identical bytes from two runs, FPCA reconstruction under 2 cm, sampled walk
+ * steps whose planted feet slide no more than the capture's, and clear errors
+ * with no model file for absent, corrupt or mis-specified data. */
+#include "tests/support/testutil.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "runtime/core/bvh.h"
+#include "runtime/offline/segment.h"
+#include "runtime/offline/train.h"
+#include "runtime/synth/model_store.h"
+
+#define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
+
+static void write_manifest(const char *path, const char *extra_sources)
+{
+    /* the manifest lives in the temporary directory: name the repository's map absolutely */
+    char cwd[PATH_MAX], map[PATH_MAX + 64];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(map, sizeof map, "%s/examples/models/hdm05_to_bandai.map", cwd);
+    char root[PATH_MAX + 64];
+    const char *mocap = test_mocap_dir();
+    if (mocap[0] == '/') snprintf(root, sizeof root, "%s", mocap);
+    else snprintf(root, sizeof root, "%s/%s", cwd, mocap);
+    char text[16384];
+    snprintf(text, sizeof text,
+             "# small manifest for tests\n"
+             "data_root %s\n"
+             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
+             "max_samples 60\nmin_samples 3\ngmm_kmax 3\nseed 5\nspatial_tolerance 0.002\n"
+             "action walk walk\n"
+             "action pick reach\n"
+             "source walks\n"
+             "  format bvh\n"
+             "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
+             "  action walk\n"
+             "source grabs\n"
+             "  format amc\n"
+             "  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc\n"
+             "  asf hdm05/asf/HDM_{2}.asf\n"
+             "  fps 120\n"
+             "  map %s\n"
+             "  action pick\n"
+             "%s",
+             root, map, extra_sources ? extra_sources : "");
+    test_write_file(path, text);
+}
+
+static char *read_bytes(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *b = malloc((size_t)n + 1);
+    assert_non_null(b);
+    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
+    fclose(f);
+    *len = (size_t)n;
+    return b;
+}
+
+static const char *model_path(void) { return test_tmp_path("small.model"); }
+
+/* Trains the small model once for the tests that read it. */
+static int setup(void **state)
+{
+    (void)state;
+    const char *mf = test_tmp_path("small.train");
+    write_manifest(mf, NULL);
+    diag_sink d;
+    diag_sink_init(&d);
+    train_options o = {NULL, NULL, 2};
+    train_report rep;
+    int rc = train_model_file(mf, NULL, model_path(), &o, &rep, &d);
+    diag_print(&d, stderr);
+    diag_sink_free(&d);
+    if (rc) return -1;
+    /* the reconstruction check needs the report: keep it for the test */
+    train_report *keep = malloc(sizeof *keep);
+    if (!keep) return -1;
+    *keep = rep;
+    *state = keep;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    train_report *rep = *state;
+    if (rep) train_report_free(rep);
+    free(rep);
+    return 0;
+}
+
+static void test_training_twice_gives_identical_bytes(void **state)
+{
+    (void)state;
+    const char *mf = test_tmp_path("small.train");
+    const char *again = test_tmp_path("again.model");
+    diag_sink d;
+    diag_sink_init(&d);
+    train_options o = {NULL, NULL, 1}; /* other thread count, same bytes */
+    assert_int_equal(train_model_file(mf, NULL, again, &o, NULL, &d), 0);
+    size_t l1, l2;
+    char *a = read_bytes(model_path(), &l1), *b = read_bytes(again, &l2);
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_int_equal(l1, l2);
+    assert_memory_equal(a, b, l1);
+    free(a);
+    free(b);
+    diag_sink_free(&d);
+}
+
+static void test_model_contents_and_reconstruction(void **state)
+{
+    const train_report *rep = *state;
+    motion_model m;
+    diag_sink d;
+    diag_sink_init(&d);
+    assert_int_equal(model_load(model_path(), &m, &d), 0);
+    const char *expected[] = {"walk_leftStance", "walk_rightStance", "pickRight_reach", "pickRight_retrieve"};
+    for (size_t i = 0; i < sizeof expected / sizeof expected[0]; i++)
+        if (model_find(&m, expected[i]) < 0) fail_msg("model lacks %s", expected[i]);
+    const model_primitive *reach = &m.prims[model_find(&m, "pickRight_reach")];
+    assert_int_equal(reach->type, MODEL_PRIM_START);
+    int has_contact = 0;
+    for (int l = 0; l < reach->nlabels; l++) has_contact |= strcmp(reach->labels[l].name, "contact") == 0;
+    assert_true(has_contact);
+    /* grabs reach high: the contact envelope lies above the head's height range */
+    assert_true(reach->stats.ncontacts == 4 && reach->stats.contact_min_cm.y > 120);
+    const model_primitive *ls = &m.prims[model_find(&m, "walk_leftStance")];
+    assert_true(ls->stats.median_step_cm > 40 && ls->stats.median_step_cm < 100);
+    /* an edge leftStance → rightStance exists */
+    int l = model_find(&m, "walk_leftStance"), r = model_find(&m, "walk_rightStance"), found = 0;
+    for (int e = 0; e < m.nedges; e++) found |= m.edges[e].from == l && m.edges[e].to == r;
+    assert_true(found);
+    int checked = 0;
+    for (int i = 0; i < rep->nprims; i++) {
+        if (!rep->prims[i].trained) continue;
+        if (rep->prims[i].recon_error_cm >= 2.0)
+            fail_msg("%s: FPCA reconstruction error %.2f cm", rep->prims[i].name, rep->prims[i].recon_error_cm);
+        checked++;
+    }
+    assert_true(checked >= 4);
+    model_free(&m);
+    diag_sink_free(&d);
+}
+
+/* Accumulates the horizontal speed (cm/s) of the stance foot's joints (ankle and
+ * ball; the foot that stays planted during the step: the right one in a
+ * leftStance) over the frames where each is within 1 cm of its lowest height in
+ * the clip. */
+static void planted_slide(const skeleton *s, const motion *mo, int stance_right, double *sum, long *count)
+{
+    const char *feet[2][2] = {{"Foot_L", "Toes_L"}, {"Foot_R", "Toes_R"}};
+    vec3 *g = malloc((size_t)mo->nframes * s->njoints * sizeof(vec3));
+    assert_non_null(g);
+    fk_range(s, mo, 0, mo->nframes, g);
+    for (int k = 0; k < 2; k++) {
+        int j = skel_find(s, feet[stance_right][k]);
+        assert_true(j >= 0);
+        double lo = INFINITY;
+        for (int f = 0; f < mo->nframes; f++) lo = fmin(lo, g[(size_t)f * s->njoints + j].y);
+        for (int f = 1; f + 1 < mo->nframes; f++) {
+            vec3 p = g[(size_t)f * s->njoints + j];
+            if (p.y > lo + 1.0) continue;
+            vec3 a = g[(size_t)(f - 1) * s->njoints + j], b = g[(size_t)(f + 1) * s->njoints + j];
+            *sum += hypot(b.x - a.x, b.z - a.z) * mo->fps / 2;
+            (*count)++;
+        }
+    }
+    free(g);
+}
+
+static void test_sampled_steps_do_not_slide_more_than_capture(void **state)
+{
+    (void)state;
+    /* the capture the model was trained on, cut into the same steps */
+    double sum = 0;
+    long count = 0;
+    char rel[128];
+    for (int i = 1; i <= 3; i++) {
+        snprintf(rel, sizeof rel, BANDAI "dataset-2_walk_normal_%03d.bvh", i);
+        skeleton s;
+        motion mo;
+        assert_int_equal(bvh_read_file(test_mocap_path(rel), &s, &mo, NULL), 0);
+        seg_body body;
+        seg_params par;
+        seg_params_default(&par);
+        seg_result res;
+        assert_int_equal(seg_body_guess(&body, &s, rel, NULL), 0);
+        assert_int_equal(seg_clip(&s, &mo, &body, &par, SEG_WALK, &res, rel, NULL), 0);
+        for (int k = 0; k < res.nsegments; k++) {
+            const seg_segment *sg = &res.segments[k];
+            if (sg->primitive != SEG_LEFT_STANCE && sg->primitive != SEG_RIGHT_STANCE) continue;
+            motion step = mo;
+            step.nframes = sg->last - sg->first + 1;
+            step.trans = motion_trans(&mo, sg->first);
+            step.rot = motion_rot(&mo, sg->first);
+            planted_slide(&s, &step, sg->primitive == SEG_LEFT_STANCE, &sum, &count);
+        }
+        seg_result_free(&res);
+        motion_free(&mo);
+        skel_free(&s);
+    }
+    double capture = sum / count;
+    motion_model m;
+    assert_int_equal(model_load(model_path(), &m, NULL), 0);
+    model_decoder *dec = model_decoder_create(&m, NULL);
+    assert_non_null(dec);
+    rng r;
+    rng_seed(&r, 11);
+    double ssum = 0;
+    long scount = 0;
+    const char *prims[] = {"walk_leftStance", "walk_rightStance"};
+    for (int k = 0; k < 2; k++) {
+        int pi = model_find(&m, prims[k]);
+        const model_primitive *p = &m.prims[pi];
+        double x[256];
+        assert_true(model_latent_dim(p) <= 256);
+        for (int i = 0; i < 50; i++) {
+            gmm_sample(&p->density, &r, x, NULL);
+            int n = model_decode_nframes(dec, pi, x);
+            assert_true(n >= 5 && n < 200);
+            motion mo;
+            assert_int_equal(motion_init(&mo, n, m.skel.njoints, m.fps), 0);
+            assert_int_equal(model_decode(dec, pi, x, &mo, 0, NULL), n);
+            planted_slide(&m.skel, &mo, k == 0, &ssum, &scount);
+            motion_free(&mo);
+        }
+    }
+    double sampled = ssum / scount;
+    print_message("planted-foot slide: capture %.2f cm/s (%ld frames), sampled steps %.2f cm/s (%ld frames)\n",
+                  capture, count, sampled, scount);
+    /* New motions blend the training clips linearly (PCA + GMM), which loosens the
+     * stance a little: measured +4..6 % on this data (issue 3 report).  More than
+     * 10 % means the representation or the alignment lost the contacts. */
+    assert_true(sampled <= 1.10 * capture);
+    model_decoder_destroy(dec);
+    model_free(&m);
+}
+
+static void expect_train_error(const char *manifest, const char *fragment)
+{
+    const char *out = test_tmp_path("never.model");
+    diag_sink d;
+    diag_sink_init(&d);
+    train_options o = {NULL, NULL, 2};
+    assert_int_equal(train_model_file(manifest, NULL, out, &o, NULL, &d), -1);
+    char buf[1024];
+    diag_first_error(&d, buf, sizeof buf);
+    if (!strstr(buf, fragment)) fail_msg("expected '%s' in: %s", fragment, buf);
+    FILE *f = fopen(out, "rb");
+    assert_null(f);
+    diag_sink_free(&d);
+}
+
+static void test_bad_data_gives_clear_error_and_no_model(void **state)
+{
+    (void)state;
+    expect_train_error(test_tmp_path("absent.train"), "absent.train");
+    /* a truncated BVH among the sources: the error names it */
+    const char *bad = test_tmp_path("broken_walk.bvh");
+    test_write_file(bad, "HIERARCHY\nROOT joint_Root\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition");
+    char extra[1024];
+    snprintf(extra, sizeof extra, "source broken\n  format bvh\n  files %s\n  action walk\n", bad);
+    const char *mf = test_tmp_path("broken.train");
+    write_manifest(mf, extra);
+    expect_train_error(mf, "broken_walk.bvh");
+    /* a glob matching nothing */
+    write_manifest(mf, "source none\n  format bvh\n  files nowhere/*.bvh\n  action walk\n");
+    expect_train_error(mf, "no file matches");
+    /* a manifest mistake names its line */
+    write_manifest(mf, "source odd\n  format fbx\n");
+    expect_train_error(mf, "broken.train:23");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_training_twice_gives_identical_bytes),
+        cmocka_unit_test(test_model_contents_and_reconstruction),
+        cmocka_unit_test(test_sampled_steps_do_not_slide_more_than_capture),
+        cmocka_unit_test(test_bad_data_gives_clear_error_and_no_model),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
