@@ -1,7 +1,6 @@
 /* lower.c — sema steps -> IR actions (see lower.h). */
 #include "compiler/lower.h"
 
-#include <ctype.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -24,32 +23,15 @@ static int set_ref(ir_object_ref *r, const sema_plan *sp, int index)
     return ir_set_object_ref(r, id, o->name);
 }
 
-/* The instruction as written, whitespace runs as single spaces. */
-static char *instr_source(const ast_plan *ast, const ast_instr *in)
-{
-    const char *s = ast->source + in->span.offset;
-    char *t = malloc(in->span.length + 1);
-    if (!t) return NULL;
-    size_t o = 0;
-    for (size_t i = 0; i < in->span.length; i++) {
-        if (isspace((unsigned char)s[i])) {
-            if (o && t[o - 1] != ' ') t[o++] = ' ';
-        } else {
-            t[o++] = s[i];
-        }
-    }
-    while (o && t[o - 1] == ' ') o--;
-    t[o] = 0;
-    return t;
-}
-
 static int lower_step(const sema_plan *sp, const ast_plan *ast, const sema_step *s, ir_plan *out)
 {
     ir_action *a = ir_add_action(out, s->kind);
     if (!a) return -1;
     a->hand = s->hand;
-    char *text = instr_source(ast, s->instr);
-    int rc = text ? ir_set_source(a, ast->file, s->instr->span.line, s->instr->span.col, text) : -1;
+    char *text = malloc(s->instr->span.length + 4);
+    int rc = text ? ir_set_source(a, ast->file, s->instr->span.line, s->instr->span.col,
+                                  sema_instruction_text(ast, s->instr, 1, text, s->instr->span.length + 4))
+                  : -1;
     free(text);
     if (rc || set_ref(&a->object, sp, s->object) || set_ref(&a->target, sp, s->target) ||
         set_ref(&a->tool, sp, s->tool))

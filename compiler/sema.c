@@ -81,7 +81,7 @@ typedef struct {
 
 sema_options sema_options_default(void)
 {
-    sema_options o = {reach_envelope_default()};
+    sema_options o = {reach_envelope_default(), 0};
     return o;
 }
 
@@ -117,19 +117,40 @@ static int oom(ctx *c)
     return diag_error(c->d, c->ast->file, 0, 0, "out of memory");
 }
 
-static int report(ctx *c, diag_level level, ast_span at, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
-static int report(ctx *c, diag_level level, ast_span at, const char *fmt, ...)
+static int vreport(ctx *c, diag_level level, ast_span at, const char *fmt, va_list ap)
 {
     char msg[900];
-    va_list ap;
-    va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
     if (level == DIAG_ERROR) c->failed = 1;
     return ast_diag(c->d, c->ast, level, at, "%s", msg);
 }
 
-/* An error that an earlier one explains: no message, the instruction fails. */
+static int report(ctx *c, diag_level level, ast_span at, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static int report(ctx *c, diag_level level, ast_span at, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int rc = vreport(c, level, at, fmt, ap);
+    va_end(ap);
+    return rc;
+}
+
+/* A hand is not free: an error, unless an earlier failure left what the
+ * hands hold uncertain (then it is likely a consequence, not reported). */
+static int hand_busy(ctx *c, ast_span at, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static int hand_busy(ctx *c, ast_span at, const char *fmt, ...)
+{
+    c->failed = 1;
+    if (c->hands_uncertain) return -1;
+    va_list ap;
+    va_start(ap, fmt);
+    int rc = vreport(c, DIAG_ERROR, at, fmt, ap);
+    va_end(ap);
+    return rc;
+}
+
+/* The instruction fails without a message: the KB already reported why, or
+ * an earlier error explains it. */
 static int quiet_fail(ctx *c)
 {
     c->failed = 1;
@@ -138,23 +159,28 @@ static int quiet_fail(ctx *c)
 
 static ast_span hand_span(const ast_instr *in) { return in->hand_span.line ? in->hand_span : in->span; }
 
-/* The instruction as written, for messages: without its '.', whitespace runs
- * as single spaces, long ones shortened. */
-static const char *instr_text(const ctx *c, const ast_instr *in, char *buf, size_t size)
+const char *sema_instruction_text(const ast_plan *ast, const ast_instr *in, int with_period, char *buf, size_t size)
 {
-    const char *s = c->ast->source + in->span.offset;
+    const char *s = ast->source + in->span.offset;
     size_t n = in->span.length, o = 0;
-    while (n && (s[n - 1] == '.' || isspace((unsigned char)s[n - 1]))) n--;
-    for (size_t i = 0; i < n && o + 4 < size; i++) {
-        if (isspace((unsigned char)s[i])) {
-            if (o && buf[o - 1] != ' ') buf[o++] = ' ';
-        } else {
-            buf[o++] = s[i];
+    while (n && (isspace((unsigned char)s[n - 1]) || (!with_period && s[n - 1] == '.'))) n--;
+    for (size_t i = 0; i < n; i++) {
+        if (o + 4 >= size) { /* room for "..." and the NUL */
+            snprintf(buf + o, size - o, "...");
+            return buf;
         }
+        if (!isspace((unsigned char)s[i]))
+            buf[o++] = s[i];
+        else if (o && buf[o - 1] != ' ')
+            buf[o++] = ' ';
     }
-    if (o + 4 >= size && size > 4) memcpy(buf + size - 4, "...", 4), o = size - 1;
     buf[o] = 0;
     return buf;
+}
+
+static const char *instr_text(const ctx *c, const ast_instr *in, char *buf, size_t size)
+{
+    return sema_instruction_text(c->ast, in, 0, buf, size);
 }
 
 static int index_of_id(const ctx *c, int64_t id)
@@ -283,8 +309,8 @@ static int initial_support(const ctx *c, int i, int *surface)
         for (int k = 0; k < t->nsurf; k++) {
             const kb_surface *sf = &t->surf[k];
             double dz = fabs(q.z - sf->centre.z);
-            if (fabs(q.x - sf->centre.x) > 0.5 * sf->size_x + 1e-9 || fabs(q.y - sf->centre.y) > 0.5 * sf->size_y + 1e-9 ||
-                dz > best_dz || (best >= 0 && dz == best_dz))
+            if (fabs(q.x - sf->centre.x) > 0.5 * sf->size_x + 1e-9 ||
+                fabs(q.y - sf->centre.y) > 0.5 * sf->size_y + 1e-9 || dz > best_dz || (best >= 0 && dz == best_dz))
                 continue;
             best = j;
             best_dz = dz;
@@ -676,7 +702,8 @@ static reach_result test_target(const ctx *c, vec3 pos, double facing, htarget t
 
 static vec3 shoulder_axis(const ctx *c, vec3 pos, double facing, kb_hand h)
 {
-    return vec3_add(pos, vec3_scale(left_dir(facing), h == KB_HAND_LEFT ? c->env.shoulder_offset_m : -c->env.shoulder_offset_m));
+    return vec3_add(
+        pos, vec3_scale(left_dir(facing), h == KB_HAND_LEFT ? c->env.shoulder_offset_m : -c->env.shoulder_offset_m));
 }
 
 static void warn_unreachable(ctx *c, htarget t)
@@ -899,12 +926,12 @@ static int do_walk_or_carry(ctx *c, const ast_instr *in)
     int n = 0;
     path[n++] = c->pos;
     kb_place p;
-    for (size_t i = 0; i < in->via.count; i++) {
-        if (stance_of(c, in->via.items[i], path[n - 1], &p)) return -1;
-        path[n++] = vec3_make(p.x, p.y, 0);
+    /* a via place where the path already is adds no point */
+    for (size_t i = 0; i <= in->via.count; i++) {
+        if (stance_of(c, i < in->via.count ? in->via.items[i] : in->target, path[n - 1], &p)) return -1;
+        vec3 at = vec3_make(p.x, p.y, 0);
+        if (hdist(at, path[n - 1]) >= SAME_SPOT_M) path[n++] = at;
     }
-    if (stance_of(c, in->target, path[n - 1], &p)) return -1;
-    path[n++] = vec3_make(p.x, p.y, 0);
     double facing = p.facing_deg;
     if (in->facing_object) {
         vec3 at;
@@ -914,7 +941,7 @@ static int do_walk_or_carry(ctx *c, const ast_instr *in)
     } else if (in->facing_angle) {
         facing = in->facing_angle->value;
     }
-    if (n == 2 && hdist(path[0], path[1]) < SAME_SPOT_M) {
+    if (n == 1) {
         if (fabs(norm_deg(facing - c->facing)) < SAME_FACING_DEG) {
             report(c, DIAG_NOTE, in->span, "already at '%s'", place_label(c, &p));
             return 0;
@@ -1077,7 +1104,8 @@ static int pick_targets(ctx *c, const void *arg, vec3 pos, double facing, htarge
     int n = 0;
     for (int h = 0; h < 2; h++)
         if (pp.chosen[h] >= 0)
-            out[n++] = (htarget){(kb_hand)h, obj_point(&c->obj[pp.x], c->obj[pp.x].grasps[pp.grip][pp.chosen[h]].position)};
+            out[n++] =
+                (htarget){(kb_hand)h, obj_point(&c->obj[pp.x], c->obj[pp.x].grasps[pp.grip][pp.chosen[h]].position)};
     return n;
 }
 
@@ -1088,12 +1116,12 @@ static int pick_grip(ctx *c, const ast_instr *in, int x)
     const char *name = s->o.name;
     char why[160];
     const char *both_reason = needs_both(s, why, sizeof why);
-    int has_left = s->ngrasps[KB_HAND_LEFT] > 0, has_right = s->ngrasps[KB_HAND_RIGHT] > 0, has_both = s->ngrasps[KB_HAND_BOTH] == 2;
+    int has_left = s->ngrasps[KB_HAND_LEFT] > 0, has_right = s->ngrasps[KB_HAND_RIGHT] > 0,
+        has_both = s->ngrasps[KB_HAND_BOTH] == 2;
     int left_free = c->hand[KB_HAND_LEFT].object < 0, right_free = c->hand[KB_HAND_RIGHT].object < 0;
     if (!has_left && !has_right && !has_both)
         return report(c, DIAG_ERROR, in->object->span, "'%s' cannot be picked: the scene gives it no grasp points",
                       name);
-    if (c->hands_uncertain && (!left_free || !right_free)) return quiet_fail(c);
     switch (in->hand) {
     case AST_HAND_LEFT:
     case AST_HAND_RIGHT: {
@@ -1104,8 +1132,8 @@ static int pick_grip(ctx *c, const ast_instr *in, int x)
             return report(c, DIAG_ERROR, hand_span(in), "'%s' has no grasp point for the %s hand", name,
                           hand_word(h));
         if (c->hand[h].object >= 0)
-            return report(c, DIAG_ERROR, hand_span(in), "the %s hand already holds '%s'", hand_word(h),
-                          c->obj[c->hand[h].object].o.name);
+            return hand_busy(c, hand_span(in), "the %s hand already holds '%s'", hand_word(h),
+                             c->obj[c->hand[h].object].o.name);
         return h;
     }
     case AST_HAND_BOTH:
@@ -1116,11 +1144,12 @@ static int pick_grip(ctx *c, const ast_instr *in, int x)
             if (right_free && has_right) return KB_HAND_RIGHT;
             if (left_free && has_left) return KB_HAND_LEFT;
             if (!left_free && !right_free)
-                return report(c, DIAG_ERROR, in->span, "both hands are full: the left hand holds '%s', the right '%s'",
-                              c->obj[c->hand[KB_HAND_LEFT].object].o.name, c->obj[c->hand[KB_HAND_RIGHT].object].o.name);
+                return hand_busy(c, in->span, "both hands are full: the left hand holds '%s', the right '%s'",
+                                 c->obj[c->hand[KB_HAND_LEFT].object].o.name,
+                                 c->obj[c->hand[KB_HAND_RIGHT].object].o.name);
             kb_hand busy = right_free ? KB_HAND_LEFT : KB_HAND_RIGHT;
-            return report(c, DIAG_ERROR, in->span, "the %s hand holds '%s' and '%s' has no grasp point for the %s hand",
-                          hand_word(busy), c->obj[c->hand[busy].object].o.name, name, hand_word(1 - busy));
+            return hand_busy(c, in->span, "the %s hand holds '%s' and '%s' has no grasp point for the %s hand",
+                             hand_word(busy), c->obj[c->hand[busy].object].o.name, name, hand_word(1 - busy));
         }
         if (!has_both)
             return report(c, DIAG_ERROR, in->object->span,
@@ -1130,9 +1159,9 @@ static int pick_grip(ctx *c, const ast_instr *in, int x)
     }
     for (int h = 0; h < 2; h++)
         if (c->hand[h].object >= 0)
-            return report(c, DIAG_ERROR, in->hand == AST_HAND_BOTH ? hand_span(in) : in->span,
-                          "'%s' needs both hands, but the %s hand holds '%s'", name, hand_word((kb_hand)h),
-                          c->obj[c->hand[h].object].o.name);
+            return hand_busy(c, in->hand == AST_HAND_BOTH ? hand_span(in) : in->span,
+                             "'%s' needs both hands, but the %s hand holds '%s'", name, hand_word((kb_hand)h),
+                             c->obj[c->hand[h].object].o.name);
     return KB_HAND_BOTH;
 }
 
@@ -1325,7 +1354,8 @@ static int do_place(ctx *c, const ast_instr *in)
     if (t.is_place)
         return report(c, DIAG_ERROR, in->target->span,
                       "'%s' is a place to stand; place things on an object with a surface", t.place.name);
-    if (t.n != 1) return report(c, DIAG_ERROR, in->target->span, "'%s' names %d objects; name one", in->target->text, t.n);
+    if (t.n != 1)
+        return report(c, DIAG_ERROR, in->target->span, "'%s' names %d objects; name one", in->target->text, t.n);
     for (int i = 0; i < r.n; i++)
         if (place_one(c, in, r.obj[i], t.obj[0])) return -1;
     return 0;
@@ -1478,7 +1508,8 @@ static int do_insert(ctx *c, const ast_instr *in)
     if (target == x) return report(c, DIAG_ERROR, in->target->span, "cannot insert '%s' into itself", c->obj[x].o.name);
     int hole = free_hole(c, target, 0);
     if (hole < 0) return no_hole(c, in, target, 0);
-    fit_arg a = {x, target, hole, hands_of(c, x), -1, -1, -1};
+    fit_arg a = {.x = x, .target = target, .hole = hole, .part_mask = hands_of(c, x), .tool = -1, .tool_hand = -1,
+                 .free_hand = -1};
     return fit_step(c, IR_INSERT, &a, 0);
 }
 
@@ -1499,7 +1530,9 @@ static int do_screw(ctx *c, const ast_instr *in)
             return report(c, DIAG_ERROR, in->tool->span, "'%s' is held with both hands; a tool works in one",
                           c->obj[tool].o.name);
     }
-    fit_arg a = {x, target, -1, hands_of(c, x), tool, tool >= 0 ? (hands_of(c, tool) == HAND_L ? KB_HAND_LEFT : KB_HAND_RIGHT) : -1, -1};
+    fit_arg a = {.x = x, .target = target, .hole = -1, .part_mask = hands_of(c, x), .tool = tool,
+                 .tool_hand = tool < 0 ? -1 : hands_of(c, tool) == HAND_L ? KB_HAND_LEFT : KB_HAND_RIGHT,
+                 .free_hand = -1};
     const sobj *s = &c->obj[x];
     int want = mask_of_ast_hand(in->hand);
     if (a.part_mask) {
@@ -1515,16 +1548,16 @@ static int do_screw(ctx *c, const ast_instr *in)
         int working = a.tool_hand >= 0 ? hand_bit(a.tool_hand) : 0;
         if (!working) {
             /* by hand: the requested hand, else the free right, else the free left */
-            kb_hand h = want == HAND_L ? KB_HAND_LEFT : want == HAND_R ? KB_HAND_RIGHT : c->hand[KB_HAND_RIGHT].object < 0 ? KB_HAND_RIGHT : KB_HAND_LEFT;
+            kb_hand h = want == HAND_L                      ? KB_HAND_LEFT
+                        : want == HAND_R                    ? KB_HAND_RIGHT
+                        : c->hand[KB_HAND_RIGHT].object < 0 ? KB_HAND_RIGHT
+                                                            : KB_HAND_LEFT;
             if (want == HANDS_BOTH)
                 return report(c, DIAG_ERROR, hand_span(in), "screwing by hand takes one hand, not both");
             if (c->hand[h].object >= 0) {
-                if (c->hands_uncertain) return quiet_fail(c);
-                if (!want)
-                    return report(c, DIAG_ERROR, in->span, "no free hand to turn '%s': both hands are full",
-                                  s->o.name);
-                return report(c, DIAG_ERROR, hand_span(in), "no free hand to turn '%s': the %s hand holds '%s'",
-                              s->o.name, hand_word(h), c->obj[c->hand[h].object].o.name);
+                if (!want) return hand_busy(c, in->span, "no free hand to turn '%s': both hands are full", s->o.name);
+                return hand_busy(c, hand_span(in), "no free hand to turn '%s': the %s hand holds '%s'", s->o.name,
+                                 hand_word(h), c->obj[c->hand[h].object].o.name);
             }
             a.free_hand = h;
         } else if (want && want != working) {
@@ -1550,19 +1583,19 @@ static int do_transfer(ctx *c, const ast_instr *in)
     sobj *s = &c->obj[x];
     if (check_held(c, in->object, x, "transfer")) return -1;
     int m = hands_of(c, x);
-    kb_hand to = in->hand == AST_HAND_LEFT ? KB_HAND_LEFT : KB_HAND_RIGHT, from = to == KB_HAND_LEFT ? KB_HAND_RIGHT : KB_HAND_LEFT;
+    kb_hand to = in->hand == AST_HAND_LEFT ? KB_HAND_LEFT : KB_HAND_RIGHT,
+            from = to == KB_HAND_LEFT ? KB_HAND_RIGHT : KB_HAND_LEFT;
     if (m == HANDS_BOTH)
         return report(c, DIAG_ERROR, in->object->span, "'%s' is held with both hands; place it to change the grip",
                       s->o.name);
     if (c->hand[to].object == x)
         return report(c, DIAG_ERROR, hand_span(in), "'%s' is already in the %s hand", s->o.name, hand_word(to));
-    if (c->hand[to].object >= 0) {
-        if (c->hands_uncertain) return quiet_fail(c);
-        return report(c, DIAG_ERROR, hand_span(in), "the %s hand already holds '%s'", hand_word(to),
-                      c->obj[c->hand[to].object].o.name);
-    }
+    if (c->hand[to].object >= 0)
+        return hand_busy(c, hand_span(in), "the %s hand already holds '%s'", hand_word(to),
+                         c->obj[c->hand[to].object].o.name);
     if (!s->ngrasps[to])
-        return report(c, DIAG_ERROR, hand_span(in), "'%s' has no grasp point for the %s hand", s->o.name, hand_word(to));
+        return report(c, DIAG_ERROR, hand_span(in), "'%s' has no grasp point for the %s hand", s->o.name,
+                      hand_word(to));
     /* the giving hand brings the object to the meeting point in front of the body */
     vec3 meet = vec3_add(vec3_add(c->pos, vec3_scale(forward_dir(c->facing), SEMA_TRANSFER_FORWARD_M)),
                          vec3_make(0, 0, SEMA_TRANSFER_HEIGHT_M));
@@ -1618,6 +1651,7 @@ int sema_analyze(const ast_plan *ast, kb *k, const sema_options *opt, sema_plan 
     memset(out, 0, sizeof *out);
     ctx c = {.ast = ast, .k = k, .d = d, .out = out};
     c.env = opt ? opt->envelope : reach_envelope_default();
+    c.hands_uncertain = opt && opt->incomplete;
     size_t errors_before = d->errors;
     const char *bad_env = reach_envelope_invalid(&c.env);
     if (bad_env) {

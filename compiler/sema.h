@@ -125,6 +125,9 @@ typedef struct {
     /* Where the hands reach: reach_envelope_default() until a model supplies
      * its own (validated with reach_envelope_invalid). */
     reach_envelope envelope;
+    /* The parser dropped instructions (syntax errors): what the hands hold is
+     * uncertain from the start, so errors that depend on it are not reported. */
+    int incomplete;
 } sema_options;
 
 /* Default options (the default skeleton's envelope). */
@@ -136,5 +139,9 @@ sema_options sema_options_default(void);
  * must outlive it); free it with sema_plan_free. */
 int sema_analyze(const ast_plan *ast, kb *k, const sema_options *opt, sema_plan *out, diag_sink *d);
 void sema_plan_free(sema_plan *p);
+
+/* An instruction as written, whitespace runs as single spaces, optionally
+ * without its closing '.'; shortened with "..." to fit size (>= 4). */
+const char *sema_instruction_text(const ast_plan *ast, const ast_instr *in, int with_period, char *buf, size_t size);
 
 #endif

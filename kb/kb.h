@@ -125,8 +125,8 @@ int kb_find_by_alias(kb *k, const char *text, int64_t *ids, int max, diag_sink *
 int kb_find_by_type(kb *k, const char *type, const char *colour, int64_t *ids, int max, diag_sink *d);
 
 /* Calls fn for every object name, alias and place name (objects first, each
- * kind in id order) until fn returns non-zero.  object_id is the object named
- * (the place's id for KB_NAME_PLACE).  0 or -1. */
+ * kind in id order) until fn returns non-zero.  id is the object named (for
+ * KB_NAME_PLACE the place's id).  0 or -1. */
 int kb_each_name(kb *k, int (*fn)(void *ctx, const char *name, kb_name_kind kind, int64_t id), void *ctx,
                  diag_sink *d);
 

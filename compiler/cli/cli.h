@@ -38,6 +38,7 @@ int cmd_parse(int argc, char **argv);
 int cmd_train(int argc, char **argv);
 int cmd_model_info(int argc, char **argv);
 int cmd_sample(int argc, char **argv);
+int cmd_synth(int argc, char **argv);
 int cmd_diff(int argc, char **argv);
 int cmd_eval(int argc, char **argv);
 int cmd_render(int argc, char **argv);

@@ -46,6 +46,7 @@ static int front_end(job *j, ir_plan *ir)
     if (ast && k) {
         sema_options opt = sema_options_default();
         /* resolve even after syntax errors: every well-formed instruction is checked */
+        opt.incomplete = rc != 0;
         if (sema_analyze(ast, k, &opt, &sp, &j->d)) rc = -1;
         if (ir && rc == 0 && lower_plan(&sp, ast, ir, &j->d)) rc = -1;
     }

@@ -6,14 +6,39 @@
 #include "runtime/synth/motion_eval.h"
 
 static const char usage[] =
-    "usage: motionc eval MOTION.bvh [--sidecar OUT.json] [--json]\n"
+    "usage: motionc eval MOTION.bvh [--sidecar OUT.json] [--limits-ref STAND.bvh] [--json]\n"
     "Quality figures measured on the motion by forward kinematics (cm, s):\n"
     "  planted-foot slide per foot joint (cm/s), lowest foot point vs the floor y=0\n"
     "  (max penetration, median float), joint accelerations (max, 99th percentile,\n"
-    "  spike frames above the clip's own distribution); with the synthesis sidecar\n"
-    "  also each action's frames and duration and every constraint's error.\n"
+    "  spike frames above the clip's own distribution), joint-limit violations; with\n"
+    "  the synthesis sidecar also each action's frames and duration and every\n"
+    "  constraint's error.\n"
     "  --sidecar FILE  the JSON sidecar `motionc synth` wrote beside the BVH\n"
+    "  --limits-ref F  standing pose (frame 0 of F) the joint limits are relative to;\n"
+    "                  default: the motion's own frame 0\n"
     "  --json          print the figures as JSON\n";
+
+/* Joint limits against a given standing pose (errors are errors), or the
+ * motion's own first frame (a skeleton the limits do not fit is only noted). */
+static int add_limits(meval_report *r, const char *file, const skeleton *s, const motion *m, const char *ref_path,
+                      diag_sink *d)
+{
+    if (ref_path) {
+        skeleton rs;
+        motion rm;
+        if (cli_load_motion(ref_path, NULL, 0, &rs, &rm, d)) return -1;
+        int rc = meval_limits(r, s, m, ref_path, &rs, &rm, d);
+        motion_free(&rm);
+        skel_free(&rs);
+        return rc;
+    }
+    diag_sink own;
+    diag_sink_init(&own);
+    if (meval_limits(r, s, m, file, s, m, &own) && own.count)
+        fprintf(stderr, "motionc eval: note: %s: %s (not checked)\n", file, own.items[0].message);
+    diag_sink_free(&own);
+    return 0;
+}
 
 int cmd_eval(int argc, char **argv)
 {
@@ -21,10 +46,11 @@ int cmd_eval(int argc, char **argv)
         fputs(usage, stdout);
         return CLI_OK;
     }
-    const char *file = NULL, *sidecar_path = NULL;
+    const char *file = NULL, *sidecar_path = NULL, *ref_path = NULL;
     int json = 0;
     for (int i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--sidecar") == 0 && i + 1 < argc) sidecar_path = argv[++i];
+        else if (strcmp(argv[i], "--limits-ref") == 0 && i + 1 < argc) ref_path = argv[++i];
         else if (strcmp(argv[i], "--json") == 0) json = 1;
         else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
         else if (!file) file = argv[i];
@@ -37,16 +63,18 @@ int cmd_eval(int argc, char **argv)
     skeleton s;
     motion m;
     sidecar sc;
-    sidecar_init(&sc);
+    memset(&sc, 0, sizeof sc); /* sidecar_read_file initialises it; zeroed is safe to free */
     meval_report r;
     int rc = CLI_INPUT_ERROR;
     if (cli_load_motion(file, NULL, 0, &s, &m, &d) == 0) {
         if ((!sidecar_path || sidecar_read_file(sidecar_path, &sc, &d) == 0) &&
             meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
-            if (json) meval_print_json(stdout, &r);
-            else meval_print_text(stdout, &r);
+            if (add_limits(&r, file, &s, &m, ref_path, &d) == 0) {
+                if (json) meval_print_json(stdout, &r);
+                else meval_print_text(stdout, &r);
+                rc = CLI_OK;
+            }
             meval_free(&r);
-            rc = CLI_OK;
         }
         motion_free(&m);
         skel_free(&s);

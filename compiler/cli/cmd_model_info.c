@@ -8,8 +8,9 @@
 
 static const char usage[] =
     "usage: motionc model-info MODEL [--graph]\n"
-    "Prints per primitive: type, samples, latent dimension (spatial+temporal), AIC, number of Gaussians,\n"
-    "average log-likelihood of the training data, canonical frames, median step/heading and labels.\n"
+    "Prints per primitive (the seed's Table 1): type, samples, latent dimension (spatial+temporal), AIC,\n"
+    "number of Gaussians, average log-likelihood of the training data; then BIC, canonical frames,\n"
+    "median step length and heading change, labels (canonical frame) and the hand contact envelope.\n"
     "  --graph   also list the graph edges\n";
 
 int cmd_model_info(int argc, char **argv)
@@ -33,15 +34,16 @@ int cmd_model_info(int argc, char **argv)
     if (model_load(path, &m, &d) == 0) {
         printf("model %s: %d joints, %g fps, %d primitives, %d graph edges\n", path, m.skel.njoints, m.fps, m.nprims,
                m.nedges);
-        printf("%-28s %-8s %7s %5s %5s %12s %3s %9s %6s %8s %8s  %s\n", "primitive", "type", "samples", "dim", "(s+t)",
-               "AIC", "K", "loglik", "frames", "step_cm", "turn_deg", "labels");
+        printf("%-28s %-8s %7s %5s %5s %12s %3s %9s %12s %6s %8s %8s  %s\n", "primitive", "type", "samples", "dim",
+               "(s+t)", "AIC", "K", "loglik", "BIC", "frames", "step_cm", "turn_deg", "labels");
         for (int i = 0; i < m.nprims; i++) {
             const model_primitive *p = &m.prims[i];
             char st[16];
             snprintf(st, sizeof st, "%d+%d", p->nspatial, p->ntemporal);
-            printf("%-28s %-8s %7d %5d %5s %12.4f %3d %9.4f %6d %8.1f %8.1f ", p->name, model_prim_type_name(p->type),
-                   p->stats.nsamples, model_latent_dim(p), st, p->stats.aic, p->stats.gmm_k, p->stats.mean_loglik,
-                   p->nframes, p->stats.median_step_cm, p->stats.median_heading_deg);
+            printf("%-28s %-8s %7d %5d %5s %12.4f %3d %9.4f %12.4f %6d %8.1f %8.1f ", p->name,
+                   model_prim_type_name(p->type), p->stats.nsamples, model_latent_dim(p), st, p->stats.aic,
+                   p->stats.gmm_k, p->stats.mean_loglik, p->stats.bic, p->nframes, p->stats.median_step_cm,
+                   p->stats.median_heading_deg);
             for (int l = 0; l < p->nlabels; l++) printf(" %s@%.1f", p->labels[l].name, p->labels[l].time);
             printf("\n");
             if (p->stats.ncontacts > 0)

@@ -14,8 +14,10 @@ static const cli_command commands[] = {
     {"train", "build the statistical motion model from a training manifest", cmd_train},
     {"model-info", "per-primitive statistics of a model (samples, latent dim, AIC, K, loglik)", cmd_model_info},
     {"sample", "draw and decode motions of one primitive to BVH", cmd_sample},
+    {"synth", "synthesise the motion of a constraint IR plan (BVH + JSON sidecar)", cmd_synth},
     {"diff", "compare two motions by joint positions (golden-motion checks)", cmd_diff},
     {"eval", "quality figures of a motion: foot slide, ground contact, accelerations", cmd_eval},
+    {"render", "contact sheet and trajectory plots of a motion as PNG", cmd_render},
 };
 
 static void usage(FILE *out)

@@ -21,8 +21,20 @@ static body_part part_of(const char *word)
     return PART_NONE;
 }
 
-/* Splits a joint name into side and part word; side -1 when it has none. */
-static body_part classify(const char *name, int *side)
+/* Acclaim segment names that take a one-letter side prefix (lfemur, rhumerus). */
+static const char *acclaim_segments[] = {"hipjoint", "femur", "tibia",  "foot",    "toes",   "clavicle",
+                                         "humerus",  "radius", "wrist", "hand",    "fingers", "thumb"};
+
+static int is_acclaim_segment(const char *word)
+{
+    for (size_t i = 0; i < sizeof acclaim_segments / sizeof acclaim_segments[0]; i++)
+        if (strcmp(word, acclaim_segments[i]) == 0) return 1;
+    return 0;
+}
+
+/* Lower-case alphanumeric word of a joint name without namespace prefix and
+ * side marker; *side is BODY_LEFT/BODY_RIGHT or -1. */
+static void split_side(const char *name, char word[SKEL_NAME_MAX], int *side)
 {
     const char *colon = strrchr(name, ':'); /* namespace prefixes, e.g. "mixamorig:" */
     if (colon) name = colon + 1;
@@ -33,21 +45,32 @@ static body_part classify(const char *name, int *side)
         *side = tolower((unsigned char)name[n - 1]) == 'l' ? BODY_LEFT : BODY_RIGHT;
         n -= 2;
     }
-    char word[SKEL_NAME_MAX];
     size_t w = 0;
-    for (size_t i = 0; i < n && w + 1 < sizeof word; i++)
+    for (size_t i = 0; i < n && w + 1 < SKEL_NAME_MAX; i++)
         if (isalnum((unsigned char)name[i])) word[w++] = (char)tolower((unsigned char)name[i]);
     word[w] = '\0';
-    const char *rest = word;
-    if (*side < 0) {
-        if (strncmp(word, "left", 4) == 0 && part_of(word + 4) != PART_NONE) *side = BODY_LEFT, rest = word + 4;
-        else if (strncmp(word, "right", 5) == 0 && part_of(word + 5) != PART_NONE) *side = BODY_RIGHT, rest = word + 5;
-        else if ((word[0] == 'l' || word[0] == 'r') && part_of(word + 1) != PART_NONE) {
-            *side = word[0] == 'l' ? BODY_LEFT : BODY_RIGHT; /* Acclaim: lfoot, rhand */
-            rest = word + 1;
-        }
-    }
-    return part_of(rest);
+    if (*side >= 0) return;
+    size_t skip = 0;
+    if (strncmp(word, "left", 4) == 0 && word[4]) *side = BODY_LEFT, skip = 4;
+    else if (strncmp(word, "right", 5) == 0 && word[5]) *side = BODY_RIGHT, skip = 5;
+    else if ((word[0] == 'l' || word[0] == 'r') && (is_acclaim_segment(word + 1) || part_of(word + 1) != PART_NONE))
+        *side = word[0] == 'l' ? BODY_LEFT : BODY_RIGHT, skip = 1; /* Acclaim: lfoot, rhand */
+    memmove(word, word + skip, strlen(word + skip) + 1);
+}
+
+static body_part classify(const char *name, int *side)
+{
+    char word[SKEL_NAME_MAX];
+    split_side(name, word, side);
+    return part_of(word);
+}
+
+int body_side_of(const char *name)
+{
+    char word[SKEL_NAME_MAX];
+    int side;
+    split_side(name, word, &side);
+    return side;
 }
 
 void body_find_roles(const skeleton *s, body_roles *roles)

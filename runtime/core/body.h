@@ -26,6 +26,10 @@ typedef struct {
 /* Fills roles from joint names (first match in joint order wins). */
 void body_find_roles(const skeleton *s, body_roles *roles);
 
+/* The side a joint name marks (BODY_LEFT, BODY_RIGHT), or -1 (spine, head, or
+ * a name without marker; "LeftHandIndex1" is left). */
+int body_side_of(const char *name);
+
 /* "L" / "R". */
 const char *body_side_name(body_side side);
 

@@ -103,8 +103,32 @@ int mdiff_compare(const char *name_a, const skeleton *sa, const motion *ma, cons
     return 0;
 }
 
+int mdiff_compare_timing(mdiff_result *r, const mdiff_span *a, int na, const mdiff_span *b, int nb, int frame_tol)
+{
+    int n = na > nb ? na : nb;
+    free(r->spans);
+    r->spans = calloc(n ? (size_t)n : 1, sizeof *r->spans);
+    if (!r->spans) return -1;
+    r->has_timing = 1;
+    r->nspans = n;
+    r->frame_tol = frame_tol;
+    r->timing_differs = 0;
+    for (int i = 0; i < n; i++) {
+        mdiff_span_diff *sd = &r->spans[i];
+        sd->present_a = i < na, sd->present_b = i < nb;
+        if (sd->present_a) sd->a = a[i];
+        if (sd->present_b) sd->b = b[i];
+        sd->differs = !sd->present_a || !sd->present_b || strcmp(sd->a.name, sd->b.name) != 0 ||
+                      abs(sd->a.first - sd->b.first) > frame_tol || abs(sd->a.last - sd->b.last) > frame_tol;
+        r->timing_differs |= sd->differs;
+    }
+    r->differs |= r->timing_differs;
+    return 0;
+}
+
 void mdiff_free(mdiff_result *r)
 {
+    free(r->spans);
     free(r->joints);
     memset(r, 0, sizeof *r);
 }
@@ -125,6 +149,26 @@ void mdiff_print_text(FILE *out, const mdiff_result *r)
     for (int j = 0; j < r->njoints; j++)
         fprintf(out, "%-24s %10.3f %10.3f %8d\n", r->joints[j].name, r->joints[j].max_cm, r->joints[j].mean_cm,
                 r->joints[j].max_frame);
+    if (r->has_timing) {
+        fprintf(out, "timing (%d actions and labels, boundaries may move %d frames): %s\n", r->nspans, r->frame_tol,
+                r->timing_differs ? "DIFFERENT" : "same");
+        for (int i = 0; i < r->nspans; i++) {
+            const mdiff_span_diff *sd = &r->spans[i];
+            if (!sd->differs) continue;
+            if (!sd->present_a || !sd->present_b)
+                fprintf(out, "  %-32s only in %s: frames %d-%d\n", sd->present_a ? sd->a.name : sd->b.name,
+                        sd->present_a ? "A" : "B", sd->present_a ? sd->a.first : sd->b.first,
+                        sd->present_a ? sd->a.last : sd->b.last);
+            else if (strcmp(sd->a.name, sd->b.name) != 0)
+                fprintf(out, "  %-32s vs %s\n", sd->a.name, sd->b.name);
+            else if (sd->a.first == sd->a.last && sd->b.first == sd->b.last)
+                fprintf(out, "  %-32s frame %d vs %d (%+d)\n", sd->a.name, sd->a.first, sd->b.first,
+                        sd->b.first - sd->a.first);
+            else
+                fprintf(out, "  %-32s frames %d-%d vs %d-%d (start %+d, end %+d)\n", sd->a.name, sd->a.first,
+                        sd->a.last, sd->b.first, sd->b.last, sd->b.first - sd->a.first, sd->b.last - sd->a.last);
+        }
+    }
     fprintf(out, "result: %s\n", r->differs ? "DIFFERENT" : "same within tolerance");
 }
 
@@ -163,5 +207,29 @@ void mdiff_print_json(FILE *out, const mdiff_result *r)
         jout_number(out, r->joints[j].mean_cm);
         fprintf(out, ", \"max_frame\": %d}", r->joints[j].max_frame);
     }
-    fputs("\n  ]\n}\n", out);
+    fputs("\n  ],\n  \"timing\": ", out);
+    if (!r->has_timing) {
+        fputs("null\n}\n", out);
+        return;
+    }
+    fprintf(out, "{\"same\": %s, \"frame_tol\": %d, \"spans\": [", r->timing_differs ? "false" : "true",
+            r->frame_tol);
+    for (int i = 0; i < r->nspans; i++) {
+        const mdiff_span_diff *sd = &r->spans[i];
+        fputs(i ? ",\n    {" : "\n    {", out);
+        for (int k = 0; k < 2; k++) {
+            int present = k ? sd->present_b : sd->present_a;
+            const mdiff_span *sp = k ? &sd->b : &sd->a;
+            fputs(k ? ", \"b\": " : "\"a\": ", out);
+            if (!present) {
+                fputs("null", out);
+                continue;
+            }
+            fputs("{\"name\": ", out);
+            jout_string(out, sp->name);
+            fprintf(out, ", \"frames\": [%d, %d]}", sp->first, sp->last);
+        }
+        fprintf(out, ", \"same\": %s}", sd->differs ? "false" : "true");
+    }
+    fputs(r->nspans ? "\n  ]}\n}\n" : "]}\n}\n", out);
 }

@@ -19,12 +19,26 @@
 #include "runtime/core/skeleton.h"
 
 #define MDIFF_DEFAULT_TOL_CM 1.0
+#define MDIFF_SPAN_NAME_MAX 256
 
 typedef struct {
     char name[SKEL_NAME_MAX];
     double max_cm, mean_cm; /* over the compared frames */
     int max_frame;          /* frame of max_cm (0-based) */
 } mdiff_joint;
+
+/* A named frame range of a motion (an action, or a keyframe label with
+ * first == last), for comparing timing; spans are matched by position. */
+typedef struct {
+    char name[MDIFF_SPAN_NAME_MAX];
+    int first, last;
+} mdiff_span;
+
+typedef struct {
+    mdiff_span a, b;
+    int present_a, present_b; /* 0 when one list is shorter */
+    int differs;              /* names differ, missing, or a boundary moved more than frame_tol */
+} mdiff_span_diff;
 
 typedef struct {
     double tol_cm;
@@ -38,7 +52,11 @@ typedef struct {
     int first_frame;      /* first frame with a joint over tolerance, -1 when none */
     int first_joint;      /* first such joint of that frame (index into joints), -1 when none */
     int frames_differ;    /* frame count or rate differ */
-    int differs;          /* over tolerance anywhere, or frames_differ */
+    int differs;          /* over tolerance anywhere, frames_differ, or timing_differs */
+    /* timing (mdiff_compare_timing; nspans = 0 without it) */
+    int has_timing, frame_tol, timing_differs;
+    int nspans;
+    mdiff_span_diff *spans;
 } mdiff_result;
 
 /* Length with a unit: "1cm", "5mm", "0.01m", "2.5 cm"; a bare number is cm.
@@ -51,9 +69,13 @@ int mdiff_parse_length(const char *text, double *cm);
  * frees r with mdiff_free. */
 int mdiff_compare(const char *name_a, const skeleton *sa, const motion *ma, const char *name_b, const skeleton *sb,
                   const motion *mb, double tol_cm, mdiff_result *r, diag_sink *d);
+/* Adds the timing comparison of two span lists to a result of mdiff_compare
+ * (boundaries may move up to frame_tol frames).  -1 only when out of memory. */
+int mdiff_compare_timing(mdiff_result *r, const mdiff_span *a, int na, const mdiff_span *b, int nb, int frame_tol);
 void mdiff_free(mdiff_result *r);
 
-/* Human-readable report: summary, first frame/joint over tolerance, per-joint table. */
+/* Human-readable report: summary, first frame/joint over tolerance, per-joint
+ * table, and the spans whose timing differs. */
 void mdiff_print_text(FILE *out, const mdiff_result *r);
 /* The same figures as one JSON object (fixed member order). */
 void mdiff_print_json(FILE *out, const mdiff_result *r);

@@ -10,7 +10,7 @@ reach_envelope reach_envelope_default(void)
         .min_forward_m = -0.15,
         .nlevels = 8,
         .height_m = {0.00, 0.30, 0.60, 0.90, 1.20, 1.50, 1.70, 1.80},
-        .radius_m = {0.40, 0.55, 0.62, 0.60, 0.62, 0.52, 0.35, 0.15},
+        .radius_m = {0.40, 0.55, 0.62, 0.66, 0.62, 0.52, 0.35, 0.15},
     };
     return e;
 }

@@ -67,6 +67,15 @@ done:
     return rc;
 }
 
+void pca_truncate(pca_model *p, int ncomp)
+{
+    if (ncomp < 1 || ncomp >= p->ncomp) return;
+    double kept = 0;
+    for (int k = 0; k < ncomp; k++) kept += p->variance[k];
+    p->ncomp = ncomp;
+    p->explained = p->total_variance > 0 ? kept / p->total_variance : 1.0;
+}
+
 void pca_free(pca_model *p)
 {
     free(p->mean);

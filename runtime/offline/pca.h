@@ -25,6 +25,8 @@ typedef struct {
 /* Fits data (n × d row-major, n >= 1) keeping a fraction min_fraction in (0, 1] of the variance. */
 int pca_fit(pca_model *p, const double *data, int n, int d, double min_fraction, diag_sink *dg);
 void pca_free(pca_model *p);
+/* Keeps only the first ncomp components (no-op unless 1 <= ncomp < p->ncomp). */
+void pca_truncate(pca_model *p, int ncomp);
 
 /* z[ncomp] = components (x - mean). */
 void pca_project(const pca_model *p, const double *x, double *z);

@@ -872,7 +872,7 @@ int seg_clip(const skeleton *s, const motion *m, const seg_body *b, const seg_pa
         seg_result_free(out);
         return diag_error(d, file, 0, 0, "out of memory segmenting the clip");
     }
-    qsort(list.items, (size_t)list.count, sizeof *list.items, cmp_segment);
+    if (list.count) qsort(list.items, (size_t)list.count, sizeof *list.items, cmp_segment);
     out->segments = list.items;
     out->nsegments = list.count;
     return 0;

@@ -20,7 +20,7 @@
 
 #define NFEAT (3 * SEG_ROLE_COUNT) /* DTW features: body role joint positions, cm */
 #define WARP_STRICT_MIX 0.05
-#define CURVE_SUBSET 32 /* clips the error curves and the reconstruction check use */
+#define CURVE_SUBSET 64 /* clips the error curves and the spatial component search use */
 
 /* One segment of one clip, root-normalised. */
 typedef struct {
@@ -53,6 +53,7 @@ typedef struct {
     motion target_ref;
     seg_body body;
     int ndims;
+    double *weights; /* [ndims] param_weights */
     int nclips, cap;
     train_clip *clips;
     int ngroups;
@@ -229,6 +230,71 @@ static motion_model shape_of(const trainer *t)
     m.skel = t->target;
     m.root_joint = t->body.joint[SEG_ROLE_HIPS];
     return m;
+}
+
+/* Per-dimension weights of the frame parameters under which squared parameter
+ * differences approximate the mean squared displacement (cm^2) of the
+ * skeleton's points (joints and end sites), so that spline fit errors and PCA
+ * variance are in the units of the joint-position error the model is judged
+ * by: the hips translation (m) moves every point (x 100); a joint's rotation by
+ * a small angle a (its quaternion moves by about a / 2) moves each point below
+ * it by a times the point's distance (from the rest pose).  Joints that move no
+ * point get the smallest weight of the others (their rotations still decode). */
+static int param_weights(const skeleton *s, double *w, diag_sink *d)
+{
+    int nj = s->njoints;
+    vec3 *trans = malloc((size_t)nj * sizeof *trans), *gpos = malloc((size_t)nj * sizeof *gpos);
+    quat *rot = malloc((size_t)nj * sizeof *rot);
+    double *moved = calloc((size_t)nj, sizeof *moved); /* sum of squared lever arms per joint */
+    if (!trans || !gpos || !rot || !moved) {
+        free(trans);
+        free(gpos);
+        free(rot);
+        free(moved);
+        return diag_error(d, NULL, 0, 0, "out of memory");
+    }
+    for (int j = 0; j < nj; j++) {
+        trans[j] = s->joints[j].offset;
+        rot[j] = quat_identity();
+    }
+    fk_pose(s, trans, rot, gpos, NULL);
+    int npoints = nj;
+    for (int k = 0; k < nj; k++) {
+        const skel_joint *jk = &s->joints[k];
+        for (int a = jk->parent; a >= 0; a = s->joints[a].parent) {
+            double r = vec3_dist(gpos[k], gpos[a]);
+            moved[a] += r * r;
+        }
+        if (!jk->has_end_site) continue;
+        npoints++;
+        vec3 end = vec3_add(gpos[k], jk->end_site);
+        for (int a = k; a >= 0; a = s->joints[a].parent) {
+            double r = vec3_dist(end, gpos[a]);
+            moved[a] += r * r;
+        }
+    }
+    double floor_w = INFINITY;
+    for (int j = 0; j < nj; j++) {
+        moved[j] = 2 * sqrt(moved[j] / npoints);
+        if (moved[j] > 0) floor_w = fmin(floor_w, moved[j]);
+    }
+    if (!isfinite(floor_w)) floor_w = 1;
+    w[0] = w[1] = w[2] = 100.0;
+    for (int j = 0; j < nj; j++)
+        for (int c = 0; c < 4; c++) w[3 + 4 * j + c] = moved[j] > 0 ? moved[j] : floor_w;
+    free(trans);
+    free(gpos);
+    free(rot);
+    free(moved);
+    return 0;
+}
+
+/* Multiplies (inverse: divides) rows of ndims frame parameters or spline
+ * coefficients by the parameter weights. */
+static void weigh_rows(const double *w, int ndims, double *rows, size_t nrows, int inverse)
+{
+    for (size_t r = 0; r < nrows; r++)
+        for (int k = 0; k < ndims; k++) rows[r * ndims + k] = inverse ? rows[r * ndims + k] / w[k] : rows[r * ndims + k] * w[k];
 }
 
 static int find_group(trainer *t, int action, seg_primitive prim, seg_hand hand, diag_sink *d)
@@ -445,7 +511,9 @@ static int dtw_distance(const train_clip *a, const train_clip *b, double *out, d
     return 0;
 }
 
-/* RMS fit error of a spline basis with c coefficients over `count` data sets. */
+/* Fit error of a spline basis with c coefficients over `count` data sets: the
+ * RMS over samples of the error vector's norm (with weighted frame parameters,
+ * the RMS displacement of the skeleton's points in cm). */
 static int fit_rms(int c, double t0, double t1, int nsamples, const double *const *data, int count, int dims,
                    double *rms, diag_sink *d)
 {
@@ -468,7 +536,7 @@ static int fit_rms(int c, double t0, double t1, int nsamples, const double *cons
     free(coefs);
     free(rec);
     bspline_destroy(b);
-    *rms = sqrt(sum / ((double)count * nsamples * dims));
+    *rms = sqrt(sum / ((double)count * nsamples));
     return rc;
 }
 
@@ -549,26 +617,38 @@ static void group_data_free(group_data *gd)
 }
 
 /* The spline of a Z-transformed warp smooths the log increments, and by Jensen's
- * inequality the warp it encodes is shorter than the clip.  Shifting the
- * coefficients by a constant (the basis sums to one) scales every increment
- * alike, so each clip's coefficients are corrected to give back its duration. */
-static int keep_durations(group_data *gd, diag_sink *d)
+ * inequality the warp it encodes is shorter than the clip; truncating the
+ * temporal PCA drops more of that jitter.  Shifting coefficients by a constant
+ * (the basis sums to one) scales every increment alike, so: without tp, each
+ * clip's coefficients are shifted to give back its duration; with tp, the PCA
+ * mean is shifted so that the reconstructed clips keep their mean log duration
+ * (the latent coordinates, relative to the mean, stay valid). */
+static int keep_durations(group_data *gd, pca_model *tp, diag_sink *d)
 {
-    int N = gd->N;
-    bspline *b = bspline_create(gd->ntcoefs, 1, N - 1, d);
+    int N = gd->N, nt = gd->ntcoefs;
+    bspline *b = bspline_create(nt, 1, N - 1, d);
     if (!b) return -1;
     bspline_grid grid;
     memset(&grid, 0, sizeof grid);
-    double *z = malloc((size_t)(N - 1) * sizeof(double));
+    double *z = malloc((size_t)(N - 1 + 2 * nt) * sizeof(double));
     int rc = z ? bspline_grid_init_uniform(&grid, b, N - 1, d) : diag_error(d, NULL, 0, 0, "out of memory");
+    double *rec = z ? z + N - 1 : NULL, *coord = rec ? rec + nt : NULL, log_gap = 0;
     for (int i = 0; !rc && i < gd->n; i++) {
-        double *c = gd->tcoef + (size_t)i * gd->ntcoefs;
-        bspline_grid_eval(&grid, c, 1, z);
+        double *c = gd->tcoef + (size_t)i * nt;
+        if (tp) {
+            pca_project(tp, c, coord);
+            pca_back_project(tp, coord, rec);
+        }
+        bspline_grid_eval(&grid, tp ? rec : c, 1, z);
         double duration = 0;
         for (int u = 0; u < N - 1; u++) duration += exp(z[u]);
         double shift = log((gd->clips[i]->nframes - 1) / duration);
-        for (int k = 0; k < gd->ntcoefs; k++) c[k] += shift;
+        if (tp) log_gap += shift / gd->n;
+        else
+            for (int k = 0; k < nt; k++) c[k] += shift;
     }
+    if (!rc && tp)
+        for (int k = 0; k < nt; k++) tp->mean[k] += log_gap;
     bspline_grid_free(&grid);
     bspline_destroy(b);
     free(z);
@@ -623,72 +703,166 @@ static int align_clips(group_data *gd, const train_clip *ref, diag_sink *d)
         double *al = gd->aligned + (size_t)i * N * nd;
         for (int u = 0; u < N; u++) interp_rows(c->params, c->nframes, nd, w[u], al + (size_t)u * nd);
     }
-    /* quaternions: normalised and on the reference's hemisphere, frame by frame */
+    /* quaternions: normalised, and each joint's track (continuous in time since
+     * the clip's parameters are) flipped as a whole when it lies mostly on the
+     * other hemisphere than the reference's: flipping frame by frame would cut
+     * tracks that come near 90 degrees from the reference */
     const double *ra = NULL;
     for (int i = 0; i < gd->n; i++)
         if (gd->clips[i] == ref) ra = gd->aligned + (size_t)i * N * nd;
     for (int i = 0; i < gd->n; i++) {
         double *al = gd->aligned + (size_t)i * N * nd;
-        for (int u = 0; u < N; u++)
-            for (int j = 3; j < nd; j += 4) {
+        for (int j = 3; j < nd; j += 4) {
+            double agree = 0;
+            for (int u = 0; u < N; u++) {
                 double *q = al + (size_t)u * nd + j;
-                const double *rq = ra + (size_t)u * nd + j;
                 quat v = quat_normalize(quat_make(q[0], q[1], q[2], q[3]));
-                v = quat_hemisphere(v, quat_make(rq[0], rq[1], rq[2], rq[3]));
                 q[0] = v.w;
                 q[1] = v.x;
                 q[2] = v.y;
                 q[3] = v.z;
+                const double *rq = ra + (size_t)u * nd + j;
+                agree += q[0] * rq[0] + q[1] * rq[1] + q[2] * rq[2] + q[3] * rq[3];
             }
+            if (agree < 0)
+                for (int u = 0; u < N; u++)
+                    for (int k = 0; k < 4; k++) al[(size_t)u * nd + j + k] = -al[(size_t)u * nd + j + k];
+        }
     }
     return 0;
 }
 
-/* Mean FK joint-position error of the FPCA reconstruction on a subset of clips. */
-static int reconstruction_error(const trainer *t, group_data *gd, int count, double *err, diag_sink *d)
+/* The FPCA reconstruction of some training clips from their first k spatial
+ * components, grown one component at a time, and its mean FK joint-position
+ * error (cm) against the aligned clips, in canonical time. */
+typedef struct {
+    const trainer *t;
+    const group_data *gd;
+    int count, k;
+    int *clip;     /* [count] indices into gd */
+    double *coef;  /* [count * ncoefs * ndims] weighted coefficients from k components */
+    vec3 *truth;   /* [count * N * njoints] joint positions of the aligned clips */
+    double *rec;   /* [N * ndims] scratch */
+    vec3 *tr, *gpos;
+    quat *rot;
+    bspline *basis;
+    bspline_grid grid;
+} recon;
+
+static void recon_free(recon *r)
 {
+    free(r->clip);
+    free(r->coef);
+    free(r->truth);
+    free(r->rec);
+    free(r->tr);
+    free(r->gpos);
+    free(r->rot);
+    bspline_grid_free(&r->grid);
+    bspline_destroy(r->basis);
+    memset(r, 0, sizeof *r);
+}
+
+/* Joint positions of weighted frame parameters. */
+static void recon_fk(recon *r, double *params, vec3 *gpos)
+{
+    const trainer *t = r->t;
+    motion_model shape = shape_of(t);
+    weigh_rows(t->weights, t->ndims, params, 1, 1);
+    model_params_to_pose(&shape, params, r->tr, r->rot);
+    fk_pose(&t->target, r->tr, r->rot, gpos, NULL);
+}
+
+/* Measures `count` evenly spread clips (all when count >= n), starting from the mean (k = 0). */
+static int recon_init(recon *r, const trainer *t, const group_data *gd, int count, diag_sink *d)
+{
+    memset(r, 0, sizeof *r);
+    r->t = t;
+    r->gd = gd;
+    r->count = count < gd->n ? count : gd->n;
     int N = gd->N, nd = gd->ndims, nj = t->target.njoints;
     size_t nc = (size_t)gd->ncoefs * nd;
-    bspline *b = bspline_create(gd->ncoefs, 0, N - 1, d);
-    if (!b) return -1;
-    bspline_grid grid;
-    if (bspline_grid_init_uniform(&grid, b, N, d)) {
-        bspline_destroy(b);
+    r->clip = malloc((size_t)r->count * sizeof *r->clip);
+    r->coef = malloc((size_t)r->count * nc * sizeof *r->coef);
+    r->truth = malloc((size_t)r->count * N * nj * sizeof *r->truth);
+    r->rec = malloc((size_t)N * nd * sizeof *r->rec);
+    r->tr = malloc((size_t)nj * sizeof *r->tr);
+    r->gpos = malloc((size_t)nj * sizeof *r->gpos);
+    r->rot = malloc((size_t)nj * sizeof *r->rot);
+    if (!r->clip || !r->coef || !r->truth || !r->rec || !r->tr || !r->gpos || !r->rot) {
+        recon_free(r);
+        return diag_error(d, NULL, 0, 0, "out of memory");
+    }
+    r->basis = bspline_create(gd->ncoefs, 0, N - 1, d);
+    if (!r->basis || bspline_grid_init_uniform(&r->grid, r->basis, N, d)) {
+        recon_free(r);
         return -1;
     }
-    double *z = malloc((size_t)gd->sp.ncomp * sizeof(double)), *coef = malloc(nc * sizeof(double));
-    double *rec = malloc((size_t)N * nd * sizeof(double));
-    vec3 *tr = malloc((size_t)nj * sizeof(vec3)), *g0 = malloc((size_t)nj * sizeof(vec3)),
-         *g1 = malloc((size_t)nj * sizeof(vec3));
-    quat *rot = malloc((size_t)nj * sizeof(quat));
-    int rc = z && coef && rec && tr && g0 && g1 && rot ? 0 : diag_error(d, NULL, 0, 0, "out of memory");
-    motion_model shape = shape_of(t);
-    double sum = 0;
-    long cnt = 0;
-    for (int s = 0; !rc && s < count; s++) {
-        int i = (int)((long)s * gd->n / count);
-        pca_project(&gd->sp, gd->scoef + (size_t)i * nc, z);
-        pca_back_project(&gd->sp, z, coef);
-        bspline_grid_eval(&grid, coef, nd, rec);
+    for (int s = 0; s < r->count; s++) {
+        int i = r->clip[s] = (int)((long)s * gd->n / r->count);
+        memcpy(r->coef + s * nc, gd->sp.mean, nc * sizeof(double));
         for (int u = 0; u < N; u++) {
-            model_params_to_pose(&shape, gd->aligned + ((size_t)i * N + u) * nd, tr, rot);
-            fk_pose(&t->target, tr, rot, g0, NULL);
-            model_params_to_pose(&shape, rec + (size_t)u * nd, tr, rot);
-            fk_pose(&t->target, tr, rot, g1, NULL);
-            for (int j = 0; j < nj; j++, cnt++) sum += vec3_dist(g0[j], g1[j]);
+            memcpy(r->rec, gd->aligned + ((size_t)i * N + u) * nd, (size_t)nd * sizeof(double));
+            recon_fk(r, r->rec, r->truth + ((size_t)s * N + u) * nj);
         }
     }
-    *err = cnt ? sum / cnt : 0;
-    free(z);
-    free(coef);
-    free(rec);
-    free(tr);
-    free(g0);
-    free(g1);
-    free(rot);
-    bspline_grid_free(&grid);
-    bspline_destroy(b);
-    return rc;
+    return 0;
+}
+
+/* Adds spatial component k (k < gd->sp.ncomp) to every reconstruction. */
+static void recon_add_component(recon *r)
+{
+    const pca_model *sp = &r->gd->sp;
+    size_t nc = (size_t)sp->dim;
+    const double *c = sp->components + (size_t)r->k * nc;
+    for (int s = 0; s < r->count; s++) {
+        const double *x = r->gd->scoef + (size_t)r->clip[s] * nc;
+        double z = 0;
+        for (size_t j = 0; j < nc; j++) z += c[j] * (x[j] - sp->mean[j]);
+        double *y = r->coef + s * nc;
+        for (size_t j = 0; j < nc; j++) y[j] += z * c[j];
+    }
+    r->k++;
+}
+
+static double recon_error(recon *r)
+{
+    int N = r->gd->N, nd = r->gd->ndims, nj = r->t->target.njoints;
+    size_t nc = (size_t)r->gd->ncoefs * nd;
+    double sum = 0;
+    for (int s = 0; s < r->count; s++) {
+        bspline_grid_eval(&r->grid, r->coef + s * nc, nd, r->rec);
+        for (int u = 0; u < N; u++) {
+            recon_fk(r, r->rec + (size_t)u * nd, r->gpos);
+            const vec3 *truth = r->truth + ((size_t)s * N + u) * nj;
+            for (int j = 0; j < nj; j++) sum += vec3_dist(truth[j], r->gpos[j]);
+        }
+    }
+    return sum / ((double)r->count * N * nj);
+}
+
+/* Spatial components kept: at least the variance fraction, and more while the
+ * reconstruction of (a subset of) the training clips is off by more than tol_cm
+ * on average; then measures every training clip's reconstruction. */
+static int choose_spatial_components(const trainer *t, group_data *gd, double fraction, double tol_cm,
+                                     double *err, diag_sink *d)
+{
+    pca_model *sp = &gd->sp;
+    int keep = 1;
+    double kept = sp->variance[0];
+    while (keep < sp->ncomp && kept < fraction * sp->total_variance) kept += sp->variance[keep++];
+    recon r;
+    if (recon_init(&r, t, gd, CURVE_SUBSET, d)) return -1;
+    while (r.k < keep) recon_add_component(&r);
+    while (r.k < sp->ncomp && recon_error(&r) > tol_cm) recon_add_component(&r);
+    keep = r.k;
+    recon_free(&r);
+    pca_truncate(sp, keep);
+    if (recon_init(&r, t, gd, gd->n, d)) return -1;
+    while (r.k < keep) recon_add_component(&r);
+    *err = recon_error(&r);
+    recon_free(&r);
+    return 0;
 }
 
 static void set_labels(const group_data *gd, model_primitive *p)
@@ -779,13 +953,14 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         if (!gd.warp || !gd.aligned || !gd.z) rc = diag_error(d, NULL, 0, 0, "out of memory");
     }
     if (!rc) rc = align_clips(&gd, ref, d);
+    if (!rc) weigh_rows(t->weights, nd, gd.aligned, (size_t)gd.n * N, 0);
     /* basis counts from the error curves, on an evenly spread subset */
     int sub = gd.n < CURVE_SUBSET ? gd.n : CURVE_SUBSET;
     const double **subrows = malloc((size_t)sub * sizeof *subrows);
     if (!rc && !subrows) rc = diag_error(d, NULL, 0, 0, "out of memory");
     if (!rc) {
         for (int s = 0; s < sub; s++) subrows[s] = gd.aligned + (size_t)((long)s * gd.n / sub) * N * nd;
-        rc = choose_basis(0, N - 1, N, subrows, sub, nd, mf->spatial_tolerance, &gd.ncoefs, rep, d);
+        rc = choose_basis(0, N - 1, N, subrows, sub, nd, mf->spatial_tolerance_cm, &gd.ncoefs, rep, d);
     }
     if (!rc) {
         for (int s = 0; s < sub; s++) subrows[s] = gd.z + (size_t)((long)s * gd.n / sub) * (N - 1);
@@ -806,9 +981,12 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         for (int i = 0; i < gd.n; i++) gd.rows[i] = gd.z + (size_t)i * (N - 1);
         rc = fit_all(gd.ntcoefs, 1, N - 1, N - 1, gd.rows, gd.n, 1, gd.tcoef, d);
     }
-    if (!rc) rc = keep_durations(&gd, d);
-    if (!rc) rc = pca_fit(&gd.sp, gd.scoef, gd.n, (int)nc, mf->variance, d);
+    if (!rc) rc = keep_durations(&gd, NULL, d);
+    double recon = 0;
+    if (!rc) rc = pca_fit(&gd.sp, gd.scoef, gd.n, (int)nc, 1.0, d);
+    if (!rc) rc = choose_spatial_components(t, &gd, mf->variance, mf->recon_tolerance_cm, &recon, d);
     if (!rc) rc = pca_fit(&gd.tp, gd.tcoef, gd.n, gd.ntcoefs, mf->variance, d);
+    if (!rc) rc = keep_durations(&gd, &gd.tp, d);
     int dim = 0;
     double tscale = 1;
     if (!rc) {
@@ -828,13 +1006,22 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
             for (int k = 0; k < gd.tp.ncomp; k++) x[gd.sp.ncomp + k] *= tscale;
         }
     }
+    if (!rc && getenv("DUMP_LATENT")) { /* DEBUG */
+        char fn[512];
+        snprintf(fn, sizeof fn, "%s/%s.lat", getenv("DUMP_LATENT"), g->name);
+        FILE *f = fopen(fn, "wb");
+        if (f) { fwrite(&gd.n, sizeof(int), 1, f); fwrite(&dim, sizeof(int), 1, f); fwrite(gd.latent, sizeof(double), (size_t)gd.n * dim, f); fclose(f); }
+        snprintf(fn, sizeof fn, "%s/%s.clips", getenv("DUMP_LATENT"), g->name);
+        f = fopen(fn, "wb");
+        if (f) { fwrite(&gd.n, sizeof(int), 1, f); for (int i = 0; i < gd.n; i++) { fwrite(&gd.clips[i]->nframes, sizeof(int), 1, f); fwrite(gd.clips[i]->params, sizeof(double), (size_t)gd.clips[i]->nframes * nd, f);} fclose(f); }
+    }
     gmm_fit_options go;
     gmm_fit_default_options(&go);
     go.kmax = mf->gmm_kmax;
     go.seed = mf->seed;
-    gmm_fit_report greps[64];
-    int ngreps = 0, chosen = 0;
-    if (!rc) rc = gmm_fit_select(gd.latent, gd.n, dim, &go, &gd.density, greps, &ngreps, &chosen, d);
+    gmm_fit_report greps[64]; /* gmm_kmax <= 64 (train_manifest.c) */
+    int chosen = 0;
+    if (!rc) rc = gmm_fit_select(gd.latent, gd.n, dim, &go, &gd.density, greps, NULL, &chosen, d);
     if (!rc) {
         cluster_tree_options co;
         cluster_tree_default_options(&co);
@@ -842,8 +1029,6 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         rng_seed_stream(&r, mf->seed, 0x74726565); /* "tree" */
         rc = cluster_tree_build_from_gmm(&gd.tree, &gd.density, &co, &r, d);
     }
-    double recon = 0;
-    if (!rc) rc = reconstruction_error(t, &gd, sub, &recon, d);
     if (!rc) {
         memset(p, 0, sizeof *p);
         snprintf(p->name, sizeof p->name, "%s", g->name);
@@ -860,8 +1045,11 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         rc = model_prim_alloc(p, d);
     }
     if (!rc) {
+        /* the model's parameters are unweighted (model.h) */
         memcpy(p->spatial_mean, gd.sp.mean, nc * sizeof(double));
         memcpy(p->spatial_comp, gd.sp.components, nc * gd.sp.ncomp * sizeof(double));
+        weigh_rows(t->weights, nd, p->spatial_mean, (size_t)gd.ncoefs, 1);
+        weigh_rows(t->weights, nd, p->spatial_comp, (size_t)gd.ncoefs * gd.sp.ncomp, 1);
         memcpy(p->temporal_mean, gd.tp.mean, (size_t)gd.ntcoefs * sizeof(double));
         memcpy(p->temporal_comp, gd.tp.components, (size_t)gd.ntcoefs * gd.tp.ncomp * sizeof(double));
         p->density = gd.density;
@@ -887,7 +1075,6 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         rep->mean_loglik = gr->mean_loglik;
         rep->recon_error_cm = recon;
     }
-    (void)ngreps;
     group_data_free(&gd);
     return rc;
 }
@@ -911,20 +1098,18 @@ static void walk_feet(seg_primitive p, int *start, int *end)
 static int edge_allowed(const train_group *a, const train_group *b)
 {
     int a_walk = seg_primitive_is_walk(a->prim), b_walk = seg_primitive_is_walk(b->prim);
-    if (a_walk && b_walk) {
-        if (a->action != b->action) return 0;
+    if (a_walk && b_walk && a->action == b->action) {
         int as, ae, bs, be;
         walk_feet(a->prim, &as, &ae);
         walk_feet(b->prim, &bs, &be);
         if (ae == -2 || bs == -2) return a->prim == b->prim;
         int a_back = a->prim == SEG_BACK_LEFT_STANCE || a->prim == SEG_BACK_RIGHT_STANCE;
         int b_back = b->prim == SEG_BACK_LEFT_STANCE || b->prim == SEG_BACK_RIGHT_STANCE;
-        return ae >= 0 && ae == bs && a_back == b_back;
+        return ae == bs && a_back == b_back; /* the planted foot carries over (-1: standing) */
     }
-    /* within a reaching action: reach → retrieve */
-    if (!a_walk && !b_walk && a->action == b->action && a->hand == b->hand)
-        return a->prim == SEG_REACH && b->prim == SEG_RETRIEVE;
-    /* between actions: from an end (standing) to a start */
+    /* a reach continues with its own retrieve, nothing else */
+    if (a->prim == SEG_REACH) return b->prim == SEG_RETRIEVE && a->action == b->action && a->hand == b->hand;
+    /* otherwise from an end (standing) to any start, the same action's included */
     return type_of(a->prim) == MODEL_PRIM_END && type_of(b->prim) == MODEL_PRIM_START;
 }
 
@@ -1058,6 +1243,7 @@ static void trainer_free(trainer *t)
     free(t->clips);
     for (int g = 0; g < t->ngroups; g++) free(t->groups[g].clips);
     free(t->groups);
+    free(t->weights);
     skel_free(&t->target);
     motion_free(&t->target_ref);
 }
@@ -1077,6 +1263,10 @@ int train_run(const train_manifest *mf, const train_options *o, motion_model *ou
     if (!rc) rc = seg_body_guess(&t.body, &t.target, target, d);
     free(target);
     t.ndims = 3 + 4 * t.target.njoints;
+    if (!rc) {
+        t.weights = malloc((size_t)t.ndims * sizeof *t.weights);
+        rc = t.weights ? param_weights(&t.target, t.weights, d) : diag_error(d, NULL, 0, 0, "out of memory");
+    }
     if (!rc) rc = load_sources(&t, d);
     if (!rc && t.ngroups == 0) rc = diag_error(d, mf->path, 0, 0, "segmentation found no motion primitive in the data");
     int *prim_of_group = NULL;

@@ -41,13 +41,23 @@
  *
  * Pipeline per clip: load → retarget onto the target → resample → segment.
  * Per primitive: root normalisation (first frame's hips floor point at the
- * origin, facing +Z) → banded DTW on joint positions to the reference clip
- * (the one with the least mean DTW cost to the others, chosen among at most
- * TRAIN_REFERENCE_CANDIDATES evenly spread clips) → frame parameters with
- * hemisphere continuity → B-spline fit → spatial and temporal FPCA → GMM by
- * EM with K by AIC → cluster tree on 1000 GMM samples → statistics; then the
- * graph.  Deterministic: primitives are trained independently (on `threads`
- * threads) and stored in a fixed order. */
+ * origin, facing +Z) → banded DTW on the positions of the segmentation body
+ * joints to the reference clip (the one with the least mean DTW cost per path
+ * step to the others, chosen among at most TRAIN_REFERENCE_CANDIDATES evenly
+ * spread clips) → warp made strictly increasing and stretched onto the whole
+ * clip → frame parameters (model.h) interpolated at the warp, each joint's
+ * quaternion track continuous in time and on the reference's hemisphere →
+ * B-spline fit per dimension (basis count from the error curve, reported) →
+ * spatial FPCA; temporal FPCA of the Z-transformed warps, whose coefficients
+ * are shifted so that decoded clips keep their durations (the spline and the
+ * PCA smooth the log increments, which by Jensen's inequality shortens them)
+ * → GMM by EM with K by AIC → cluster tree on 1000 GMM samples → labels (mean
+ * canonical time of each label most clips have) and statistics.
+ * Graph: walk steps chain when the planted foot carries over (begin → steps →
+ * end, side steps with themselves, back steps with back steps); a reach goes
+ * to its retrieve; any end primitive (standing) goes to any start primitive.
+ * Deterministic: primitives are trained independently (on `threads` threads)
+ * and stored in a fixed order (action, hand, primitive). */
 #ifndef MC_TRAIN_H
 #define MC_TRAIN_H
 

@@ -203,7 +203,8 @@ static int parse_global(parser *p, char **w, int n, int *handled)
         double *dst;
         double lo, hi;
     } reals[] = {{"fps", &mf->fps, 1, 1000},
-                 {"spatial_tolerance", &mf->spatial_tolerance, 0, 1},
+                 {"spatial_tolerance_cm", &mf->spatial_tolerance_cm, 0, 100},
+                 {"recon_tolerance_cm", &mf->recon_tolerance_cm, 0, 100},
                  {"temporal_tolerance", &mf->temporal_tolerance, 0, 10},
                  {"variance", &mf->variance, 0.5, 1}};
     for (size_t i = 0; i < sizeof reals / sizeof reals[0]; i++)
@@ -262,7 +263,8 @@ int train_manifest_read(const char *path, const char *mocap_root, train_manifest
     mf->fps = MODEL_FPS;
     mf->max_samples = 500;
     mf->min_samples = 5;
-    mf->spatial_tolerance = 0.004;
+    mf->spatial_tolerance_cm = 0.3;
+    mf->recon_tolerance_cm = 1.5;
     mf->temporal_tolerance = 0.05;
     mf->variance = 0.95;
     mf->gmm_kmax = 8;

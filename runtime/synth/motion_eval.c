@@ -6,6 +6,7 @@
 
 #include "runtime/core/body.h"
 #include "runtime/core/json_out.h"
+#include "runtime/synth/ik.h"
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -124,6 +125,7 @@ static int eval_acc(meval_report *r, const skeleton *s, const vec3 *pos)
     for (int j = 0; j < nj; j++) {
         meval_joint_acc *ja = &r->acc[j];
         snprintf(ja->name, sizeof ja->name, "%s", s->joints[j].name);
+        ja->max_frame = 1;
         for (int i = 0; i < na; i++) {
             col[i] = acc[(size_t)i * nj + j];
             if (col[i] > ja->max_cm_s2) ja->max_cm_s2 = col[i], ja->max_frame = i + 1;
@@ -215,12 +217,105 @@ int meval_run(const char *file, const skeleton *s, const motion *m, const sideca
     return rc;
 }
 
+int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char *ref_file, const skeleton *ref_s,
+                 const motion *ref_m, diag_sink *d)
+{
+    if (ref_m->nframes < 1) return diag_error(d, ref_file, 0, 0, "reference motion has no frames");
+    vec3 ref_trans[SKEL_MAX_JOINTS];
+    quat ref_rot[SKEL_MAX_JOINTS];
+    for (int j = 0; j < s->njoints; j++) {
+        int k = skel_find(ref_s, s->joints[j].name);
+        if (k < 0) return diag_error(d, ref_file, 0, 0, "reference pose lacks joint '%s'", s->joints[j].name);
+        ref_trans[j] = motion_trans(ref_m, 0)[k];
+        ref_rot[j] = motion_rot(ref_m, 0)[k];
+    }
+    ik_rig rig;
+    diag_sink rig_d; /* ik's own message has no file: re-issued with the reference's name */
+    diag_sink_init(&rig_d);
+    if (ik_rig_init(&rig, s, ref_trans, ref_rot, &rig_d)) {
+        int rc = diag_error(d, ref_file, 0, 0, "joint limits: %s", rig_d.count ? rig_d.items[0].message : "ik failed");
+        diag_sink_free(&rig_d);
+        return rc;
+    }
+    diag_sink_free(&rig_d);
+    body_roles roles;
+    body_find_roles(s, &roles);
+    unsigned char skip[SKEL_MAX_JOINTS] = {0};
+    for (int j = roles.hips; j >= 0; j = s->joints[j].parent) skip[j] = 1;
+    int checked[SKEL_MAX_JOINTS], n = 0;
+    for (int j = 0; j < s->njoints; j++)
+        if (!skip[j] && strcmp(ik_limit_for(s->joints[j].name)->name, "*") != 0) checked[n++] = j;
+    free(r->limits);
+    r->limits = calloc(n ? (size_t)n : 1, sizeof *r->limits);
+    if (!r->limits) {
+        ik_rig_free(&rig);
+        return diag_error(d, ref_file, 0, 0, "out of memory");
+    }
+    r->has_limits = 1;
+    r->nlimits = n;
+    r->limit_frames = 0;
+    for (int i = 0; i < n; i++) snprintf(r->limits[i].name, sizeof r->limits[i].name, "%s", s->joints[checked[i]].name);
+    for (int f = 0; f < m->nframes; f++) {
+        int any = 0;
+        for (int i = 0; i < n; i++) {
+            int j = checked[i];
+            vec3 c = ik_joint_coords(&rig, j, motion_rot(m, f)[j]);
+            meval_limit *lim = &r->limits[i];
+            double worst = 0;
+            int axis = 0;
+            for (int k = 0; k < 3; k++) {
+                double v = vec3_get(c, k);
+                double excess = fmax(rig.joints[j].lo[k] - v, v - rig.joints[j].hi[k]) / GEOM_DEG;
+                if (excess > worst) worst = excess, axis = k;
+            }
+            if (worst <= MEVAL_LIMIT_TOL_DEG) continue;
+            any = 1;
+            lim->frames++;
+            if (worst > lim->worst_deg) lim->worst_deg = worst, lim->worst_frame = f, lim->worst_axis = axis;
+        }
+        r->limit_frames += any;
+    }
+    ik_rig_free(&rig);
+    return 0;
+}
+
 void meval_free(meval_report *r)
 {
+    free(r->limits);
     for (size_t i = 0; i < r->nactions; i++) free(r->actions[i].constraints);
     free(r->actions);
     free(r->acc);
     memset(r, 0, sizeof *r);
+}
+
+int meval_timing_spans(const sidecar *sc, mdiff_span **spans, int *n)
+{
+    size_t total = 0;
+    for (size_t i = 0; i < sc->nactions; i++) total += 1 + sc->actions[i].nlabels + sc->actions[i].nevents;
+    *n = 0;
+    *spans = calloc(total ? total : 1, sizeof **spans);
+    if (!*spans) return -1;
+    for (size_t i = 0; i < sc->nactions; i++) {
+        const sidecar_action *a = &sc->actions[i];
+        char action[SKEL_NAME_MAX];
+        snprintf(action, sizeof action, "#%d %s", a->index, ir_action_name(a->kind));
+        mdiff_span *sp = &(*spans)[(*n)++];
+        if (a->hand == IR_HAND_NONE) snprintf(sp->name, sizeof sp->name, "%s", action);
+        else snprintf(sp->name, sizeof sp->name, "%s %s", action, ir_hand_name(a->hand));
+        sp->first = a->first, sp->last = a->last;
+        for (size_t k = 0; k < a->nlabels; k++) {
+            sp = &(*spans)[(*n)++];
+            snprintf(sp->name, sizeof sp->name, "%s: %s", action, a->labels[k].label);
+            sp->first = sp->last = a->labels[k].frame;
+        }
+        for (size_t k = 0; k < a->nevents; k++) {
+            sp = &(*spans)[(*n)++];
+            snprintf(sp->name, sizeof sp->name, "%s: %s %s", action, ir_event_name(a->events[k].kind),
+                     a->events[k].joint);
+            sp->first = sp->last = a->events[k].frame;
+        }
+    }
+    return 0;
 }
 
 /* ---------------------------------------------------------------- text */
@@ -246,6 +341,16 @@ void meval_print_text(FILE *out, const meval_report *r)
             fprintf(out, "  %-24s %12.0f %12.0f %8d\n", r->acc[j].name, r->acc[j].max_cm_s2, r->acc[j].p99_cm_s2,
                     r->acc[j].max_frame);
     } else fprintf(out, "acceleration: needs 3 frames\n");
+    if (r->has_limits) {
+        static const char *axis_names[] = {"twist", "flex", "side"};
+        fprintf(out, "joint limits: %d of %d frames beyond a limit (by more than %g deg)\n", r->limit_frames,
+                r->nframes, MEVAL_LIMIT_TOL_DEG);
+        for (int i = 0; i < r->nlimits; i++)
+            if (r->limits[i].frames)
+                fprintf(out, "  %-24s %5d frames, worst %.1f deg %s at frame %d\n", r->limits[i].name,
+                        r->limits[i].frames, r->limits[i].worst_deg, axis_names[r->limits[i].worst_axis],
+                        r->limits[i].worst_frame);
+    }
     for (size_t i = 0; i < r->nactions; i++) {
         const meval_action *a = &r->actions[i];
         fprintf(out, "action %d %s (%s): frames %d-%d, %.3f s\n", a->src->index, ir_action_name(a->src->kind),
@@ -315,6 +420,22 @@ void meval_print_json(FILE *out, const meval_report *r)
         fprintf(out, ", \"max_frame\": %d}", r->acc[j].max_frame);
     }
     fputs(r->njoints_acc ? "\n    ]\n  },\n" : "]\n  },\n", out);
+    fputs("  \"limits\": ", out);
+    if (r->has_limits) {
+        fprintf(out, "{\"frames\": %d, \"tol_deg\": ", r->limit_frames);
+        jout_number(out, MEVAL_LIMIT_TOL_DEG);
+        fputs(", \"joints\": [", out);
+        for (int i = 0; i < r->nlimits; i++) {
+            const meval_limit *l = &r->limits[i];
+            fputs(i ? ",\n    {\"joint\": " : "\n    {\"joint\": ", out);
+            jout_string(out, l->name);
+            fprintf(out, ", \"frames\": %d, \"worst_deg\": ", l->frames);
+            jout_number(out, l->worst_deg);
+            fprintf(out, ", \"worst_frame\": %d, \"worst_axis\": \"%s\"}", l->worst_frame,
+                    l->worst_axis == 0 ? "twist" : l->worst_axis == 1 ? "flex" : "side");
+        }
+        fputs(r->nlimits ? "\n  ]},\n" : "]},\n", out);
+    } else fputs("null,\n", out);
     fputs("  \"actions\": [", out);
     for (size_t i = 0; i < r->nactions; i++) {
         const meval_action *a = &r->actions[i];

@@ -13,6 +13,7 @@
  *     is the largest over its joints, and a spike is a frame above
  *     median + MEVAL_SPIKE_MADS robust deviations (1.4826 MAD) of the clip's
  *     own frame accelerations — the seams of badly joined primitives;
+ *   - joint limits (meval_limits): per joint the frames beyond ik.h's ranges;
  *   - with a sidecar: per action its frames and duration, and per constraint
  *     the error recomputed from the motion (the sidecar's own figure beside it).
  * Feet and hands are found by joint names (runtime/core/body.h). */
@@ -22,6 +23,7 @@
 #include <stdio.h>
 
 #include "runtime/core/diag.h"
+#include "runtime/core/motion_diff.h"
 #include "runtime/core/skeleton.h"
 #include "runtime/synth/sidecar.h"
 
@@ -29,6 +31,7 @@
 #define MEVAL_SPIKE_MADS 10.0
 #define MEVAL_MAX_FEET 4 /* foot and toes, per side */
 #define MEVAL_MAX_SPIKES_LISTED 32
+#define MEVAL_LIMIT_TOL_DEG 1.0
 
 typedef struct {
     int joint;
@@ -59,6 +62,14 @@ typedef struct {
 } meval_action;
 
 typedef struct {
+    char name[SKEL_NAME_MAX];
+    int frames;          /* frames with a coordinate beyond its range by more than MEVAL_LIMIT_TOL_DEG */
+    double worst_deg;    /* largest excess over the range */
+    int worst_frame;
+    int worst_axis;      /* 0 twist, 1 flex, 2 side swing (ik.h) */
+} meval_limit;
+
+typedef struct {
     int nframes;
     double fps;
     /* feet */
@@ -80,6 +91,11 @@ typedef struct {
     size_t nactions;
     meval_action *actions;
     double max_constraint_error_cm;
+    /* joint limits (meval_limits; has_limits = 0 without) */
+    int has_limits;
+    int nlimits;
+    meval_limit *limits;      /* the joints with a limit-table entry, skeleton order */
+    int limit_frames;         /* frames with any violation */
 } meval_report;
 
 /* Evaluates a motion; sc may be NULL.  Errors (-1, one diagnostic naming
@@ -88,6 +104,22 @@ typedef struct {
 int meval_run(const char *file, const skeleton *s, const motion *m, const sidecar *sc, meval_report *r,
               diag_sink *d);
 void meval_free(meval_report *r);
+
+/* Joint-limit violations against ik.h's limit table, for the joints it names
+ * (the hips and joints above them excepted: their rotation is the body's
+ * heading).  The limits are relative to a standing reference pose: frame 0
+ * of ref_m (skeleton ref_s, joints matched by name) — the motion itself when
+ * it starts standing.  Call after meval_run.  -1 with a diagnostic naming ref_file: a joint missing
+ * from the reference, a skeleton the limits cannot be set up on, or out of
+ * memory. */
+int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char *ref_file, const skeleton *ref_s,
+                 const motion *ref_m, diag_sink *d);
+
+/* The sidecar's timing as spans for mdiff_compare_timing: per action in order
+ * "#INDEX KIND[ HAND]" over its frames, then its labels ("#INDEX KIND: LABEL")
+ * and events ("#INDEX KIND: attach JOINT") at their frames.  *spans is
+ * malloc'd (free it); -1 when out of memory. */
+int meval_timing_spans(const sidecar *sc, mdiff_span **spans, int *n);
 
 void meval_print_text(FILE *out, const meval_report *r);
 void meval_print_json(FILE *out, const meval_report *r);

@@ -448,8 +448,8 @@ static int parse_action(rctx *c, size_t ai, json_t *ao, sidecar *s)
         json_t *po = json_array_get(arr, i);
         set_path(c, "actions[%zu].primitives[%zu]", ai, i);
         char name[SIDECAR_NAME_MAX];
-        int first, last;
-        double ll;
+        int first = 0, last = 0;
+        double ll = 0;
         json_t *origin = json_object_get(po, "origin");
         const char *on = json_is_string(origin) ? json_string_value(origin) : "";
         if (!json_is_object(po)) return rerr(c, "expected an object");

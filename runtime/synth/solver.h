@@ -85,7 +85,11 @@ void solver_problem_free(solver_problem *p); /* NULL is fine */
  * The array must outlive the problem; solving writes the optimum into it. */
 int solver_add_block(solver_problem *p, double *values, int size);
 /* Bounds of one coordinate (use -HUGE_VAL / HUGE_VAL for none); lower <= upper.
- * Before solving, values outside their bounds are clamped into them. */
+ * Before solving, values outside their bounds are clamped into them.  Bounded
+ * problems are solved in rounds of a few iterations; between rounds the
+ * coordinates on a bound whose gradient points outwards are held there (an
+ * active set), because Ceres' projected steps alone crawl along an active
+ * bound when the variables are coupled. */
 int solver_set_bound(solver_problem *p, int block, int index, double lower, double upper);
 /* Bounds of a whole block from arrays of its size (either may be NULL = none). */
 int solver_set_block_bounds(solver_problem *p, int block, const double *lower, const double *upper);

@@ -32,6 +32,7 @@ struct solver_problem {
     ceres::Problem problem;
     std::vector<block> blocks;
     int nresiduals = 0;
+    bool bounded = false; // some coordinate has a finite bound
     // Manifolds holding active bounds during a solve; owned here, not by the
     // problem, so replacing them does not accumulate.
     std::vector<std::unique_ptr<ceres::Manifold>> active_sets;
@@ -140,13 +141,14 @@ bool at_bound(double v, double bound)
 
 // Ceres keeps bounds by projecting each step onto the box, which stalls when
 // the optimum lies on a bound and the variables are coupled (the projected
-// Gauss-Newton step keeps aiming through the bound).  So after a solve, the
-// coordinates on a bound whose gradient points out of the box are held there
-// and the rest is solved again, until that active set no longer changes.
-// Returns the number of coordinates held, or -1 when the gradient cannot be
-// evaluated.
-int hold_active_bounds(solver_problem *p)
+// Gauss-Newton step keeps aiming through the bound).  So between rounds of a
+// solve, the coordinates on a bound whose gradient points out of the box are
+// held there (flags in held_flags, per free coordinate) and the rest is solved
+// on, until the active set no longer changes.  Returns the number of
+// coordinates held, or -1 when the gradient cannot be evaluated.
+int hold_active_bounds(solver_problem *p, std::vector<char> &held_flags)
 {
+    held_flags.clear();
     std::vector<double *> free_blocks;
     for (const auto &b : p->blocks)
         if (!b.constant) free_blocks.push_back(b.values);
@@ -166,6 +168,7 @@ int hold_active_bounds(solver_problem *p)
             bool out_low = at_bound(b.values[i], b.lower[i]) && gradient[g] > 0;
             bool out_high = at_bound(b.values[i], b.upper[i]) && gradient[g] < 0;
             if (out_low || out_high) active.push_back(i);
+            held_flags.push_back(out_low || out_high);
         }
         held += static_cast<int>(active.size());
         if (active.empty()) continue;
@@ -191,8 +194,11 @@ void release_active_bounds(solver_problem *p)
 
 } // namespace
 
-// Solves with the active bounds held, at most this many times after the first.
-constexpr int max_active_set_rounds = 4;
+// The solve runs in rounds of a few iterations; between rounds the active
+// bounds are re-determined (hold_active_bounds).  The last round gets what is
+// left of the iteration budget.
+constexpr int max_active_set_rounds = 6;
+constexpr int round_iterations = 10;
 
 extern "C" {
 
@@ -266,6 +272,7 @@ int solver_set_bound(solver_problem *p, int block, int index, double lower, doub
         return fail(p->diag, "bound needs lower <= upper (and no NaN)");
     b.lower[index] = lower;
     b.upper[index] = upper;
+    if (std::isfinite(lower) || std::isfinite(upper)) p->bounded = true;
     // Ceres' "no bound" is +-max double; infinite values are simply not set.
     if (std::isfinite(lower)) p->problem.SetParameterLowerBound(b.values, index, lower);
     else p->problem.SetParameterLowerBound(b.values, index, -std::numeric_limits<double>::max());
@@ -372,27 +379,42 @@ int solver_solve(solver_problem *p, const solver_options *o, solver_result *resu
         for (auto &b : p->blocks)
             for (int i = 0; i < b.size; i++) b.values[i] = std::min(std::max(b.values[i], b.lower[i]), b.upper[i]);
 
-        ceres::Solver::Summary summary;
-        ceres::Solve(opt, &p->problem, &summary);
-        result->initial_cost = summary.initial_cost;
-        int iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
-        for (int round = 0; round < max_active_set_rounds && summary.IsSolutionUsable(); round++) {
-            int budget = o->max_iterations - iterations;
-            if (budget <= 0) break;
-            int held = hold_active_bounds(p);
-            if (held <= 0) release_active_bounds(p);
-            if (held < 0) {
+        ceres::Solver::Summary summary, usable;
+        std::vector<char> held, previous;
+        std::vector<double> snapshot; // the values after the last usable round
+        int iterations = 0;
+        for (int round = 0;; round++) {
+            int remaining = o->max_iterations - iterations;
+            bool last = !p->bounded || round == max_active_set_rounds || remaining <= round_iterations;
+            opt.max_num_iterations = last ? remaining : round_iterations;
+            ceres::Solve(opt, &p->problem, &summary);
+            release_active_bounds(p);
+            if (round == 0) result->initial_cost = summary.initial_cost;
+            iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+            if (!summary.IsSolutionUsable() && round > 0) { // keep what the earlier rounds reached
+                size_t k = 0;
+                for (auto &b : p->blocks)
+                    for (int i = 0; i < b.size; i++) b.values[i] = snapshot[k++];
+                summary = usable;
+                summary.termination_type = ceres::NO_CONVERGENCE;
+                break;
+            }
+            if (last || !summary.IsSolutionUsable()) break;
+            usable = summary;
+            snapshot.clear();
+            for (const auto &b : p->blocks) snapshot.insert(snapshot.end(), b.values, b.values + b.size);
+            if (hold_active_bounds(p, held) < 0) {
+                release_active_bounds(p);
                 set_message(result, "the gradient could not be evaluated at the solution");
                 result->termination = SOLVER_FAILED;
                 return fail(p->diag, result->message);
             }
-            if (held == 0) break;
-            double before = summary.final_cost;
-            opt.max_num_iterations = budget;
-            ceres::Solve(opt, &p->problem, &summary);
-            release_active_bounds(p);
-            iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
-            if (!(summary.final_cost < before)) break; // the active set has settled
+            bool none_held = std::find(held.begin(), held.end(), 1) == held.end();
+            if (summary.termination_type == ceres::CONVERGENCE && (none_held || held == previous)) {
+                release_active_bounds(p); // a KKT point: converged with this active set
+                break;
+            }
+            previous = held;
         }
         result->final_cost = summary.final_cost;
         result->iterations = iterations;

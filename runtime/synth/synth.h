@@ -35,7 +35,9 @@
  * Latent optimisation per primitive (equation (2)).  Residuals, all in cm or
  * cm-equivalents so one unit means the same everywhere:
  *   constraint    (achieved - target) / sigma: SYNTH_SIGMA_STEP_CM for step
- *                 targets, SYNTH_SIGMA_END_CM for the path's end and keyframes;
+ *                 targets, SYNTH_SIGMA_END_CM for the path's end, SYNTH_SIGMA_KEY_CM
+ *                 for keyframes (looser: IK editing takes the rest, so the
+ *                 latent need not leave the data's range for the last cm);
  *                 facing errors count SYNTH_FACING_CM_PER_RAD cm per radian;
  *   naturalness   the whitened residual L_c^-1 (s - mu_c) of the GMM component
  *                 c dominant at the initial guess, weight SYNTH_W_NATURAL: its
@@ -56,6 +58,10 @@
  * displacement of a step, the seam rotations and the naturalness term: the
  * back projection is linear in the spatial latent for a fixed warp) and
  * numeric elsewhere (facing, forward kinematics of keyframe joints).
+ *
+ * Facing is the body's (hips' and shoulders' left-right axis turned forward,
+ * as training normalised it, so a primitive's first frame faces +Z in its own
+ * frame); a step turns the state to the body facing of its last frame.
  *
  * Seams.  Each primitive is placed so that its first frame's hips floor point
  * is the previous primitive's last and its heading continues the previous
@@ -80,6 +86,7 @@
 #define SYNTH_DEFAULT_SEED 1u
 #define SYNTH_SIGMA_STEP_CM 4.0
 #define SYNTH_SIGMA_END_CM 0.5
+#define SYNTH_SIGMA_KEY_CM 2.0
 #define SYNTH_FACING_CM_PER_RAD 60.0
 #define SYNTH_W_NATURAL 1.0
 #define SYNTH_SIGMA_SEAM_CM 4.0

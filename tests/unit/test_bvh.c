@@ -581,7 +581,17 @@ static void test_writer_first_frame_canonical(void **state)
     motion m;
     parse_ok(text, &s, &m);
     char *out = write_to_memory(&s, &m, NULL);
-    assert_string_equal(out, text);
+    /* the reader takes 0.0333333 for 30 fps, so the exact frame time comes back */
+    char *expect = strdup(text);
+    char *ft = strstr(expect, "0.0333333\n");
+    assert_non_null(ft);
+    size_t n = strlen(expect) + 8;
+    char *want = malloc(n);
+    snprintf(want, n, "%.*s0.0333333333%s", (int)(ft - expect), expect, ft + strlen("0.0333333"));
+    assert_string_equal(out, want);
+    assert_true(m.fps == 30.0);
+    free(want);
+    free(expect);
     free(out);
     skel_free(&s);
     motion_free(&m);

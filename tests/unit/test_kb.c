@@ -22,7 +22,8 @@ static const char small_scene[] =
     "INSERT INTO pose (object_id, x, y, z, qw, qx, qy, qz) VALUES (3, 0.8, 2, 0.9, 0, 0, 0, 1),\n"
     "  (4, 0.5, 2, 0.9, 0.7071068, 0, 0, 0.7071068);\n"
     "INSERT INTO grasp (object_id, hand, x, y, z, ax, ay, az) VALUES\n"
-    "  (2, 'right', 0, -0.2, 0.15, 0, 3, -4), (2, 'both', -0.15, 0, 0.1, 1, 0, 0), (2, 'both', 0.15, 0, 0.1, -1, 0, 0),\n"
+    "  (2, 'right', 0, -0.2, 0.15, 0, 3, -4), (2, 'both', -0.15, 0, 0.1, 1, 0, 0),"
+    " (2, 'both', 0.15, 0, 0.1, -1, 0, 0),\n"
     "  (3, 'left', 0, -0.2, 0.15, 0, 1, 0), (4, 'right', 0, -0.05, 0.03, 0, 0, -1);\n"
     "INSERT INTO surface (object_id, cx, cy, z, size_x, size_y) VALUES (1, 0, 0, 0.9, 1.5, 0.7), (2, 0, 0, 0.01, 0.26, "
     "0.36);\n"
@@ -193,10 +194,12 @@ static void test_sql_errors_are_located(void **state)
                         "INSERT INTO objekt VALUES (1);\n"
                         "INSERT INTO object VALUES (3, 'a;b', 'x',\n"
                         "   1, 1, 1 1);\n"
-                        "INSERT INTO grasp (object_id, hand, x, y, z, ax, ay, az) VALUES (9, 'left', 0, 0, 0, 0, 0, 1);\n"
+                        "INSERT INTO grasp (object_id, hand, x, y, z, ax, ay, az) VALUES"
+                        " (9, 'left', 0, 0, 0, 0, 0, 1);\n"
                         "INSERT INTO grasp (object_id, hand, x, y, z, ax, ay, az) VALUES (1, 'middle', 0, 0, 0, 0, 0, "
                         "1);\n"
-                        "INSERT INTO object (id, name, type, size_x, size_y, size_z) VALUES (2, 'box', 'box', 1, 1, 1), (5, 'Box', 'box', 1, 1, 1);\n"
+                        "INSERT INTO object (id, name, type, size_x, size_y, size_z) VALUES"
+                        " (2, 'box', 'box', 1, 1, 1), (5, 'Box', 'box', 1, 1, 1);\n"
                         "INSERT INTO pose (object_id, x, y, z) VALUES (1, 'left', 0, 0);\n";
     assert_int_equal(load(scene, "syntax", &d), -1);
     char got[4096];
@@ -250,7 +253,8 @@ static void test_scene_checks(void **state)
     diag_sink d;
     diag_sink_init(&d);
     const char *scene =
-        "INSERT INTO object (id, name, type, size_x, size_y, size_z, mass_kg) VALUES (2, 'bin  3', 'bin', 1, 1, 1, 1);\n"
+        "INSERT INTO object (id, name, type, size_x, size_y, size_z, mass_kg) VALUES"
+        " (2, 'bin  3', 'bin', 1, 1, 1, 1);\n"
         "INSERT INTO object (id, name, type, size_x, size_y, size_z) VALUES (3, 'it', 'the bin', 1, 1, 1);\n"
         "INSERT INTO pose (object_id, x, y, z) VALUES (3, 0, 0, 0);\n"
         "INSERT INTO alias VALUES (3, 'bin  3'), (2, 'bin#2');\n"

@@ -178,7 +178,8 @@ static void test_ir_walk(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"walk\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"walk to the table.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"walk to the table.\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -203,7 +204,8 @@ static void test_ir_walk_via_facing_angle(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"walk\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"walk to the door via the crate facing 0°.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"walk to the door via the crate facing 0°.\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
               "          \"type\": \"trajectory\",\n"
@@ -228,7 +230,8 @@ static void test_ir_walk_facing_object(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"walk\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"walk to the crate facing the table.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"walk to the crate facing the table.\"},\n"
               "      \"target\": {\"id\": \"4\", \"name\": \"crate\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -277,7 +280,8 @@ static void test_ir_turn_angle(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"turn\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"turn right 45 deg.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"turn right 45 deg.\"},\n"
               "      \"params\": {\"angle_deg\": -45},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -301,7 +305,8 @@ static void test_ir_turn_to(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"turn\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"turn to the crate.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"turn to the crate.\"},\n"
               "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n"
               "      \"params\": {\"angle_deg\": -87.137595},\n"
               "      \"constraints\": [\n"
@@ -326,7 +331,8 @@ static void test_ir_sidestep(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"sidestep\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"sidestep right 25 cm.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"sidestep right 25 cm.\"},\n"
               "      \"params\": {\"distance_cm\": 25, \"direction\": \"right\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -396,7 +402,8 @@ static void test_ir_pick_up_from_with_left(void **state)
               "    {\n"
               "      \"action\": \"pick\",\n"
               "      \"hand\": \"left\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, \"text\": \"pick up cup 2 from the table with the left hand.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, "
+              "\"text\": \"pick up cup 2 from the table with the left hand.\"},\n"
               "      \"object\": {\"id\": \"3\", \"name\": \"cup 2\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
@@ -459,7 +466,8 @@ static void test_ir_place(void **state)
               "    {\n"
               "      \"action\": \"place\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"place it on the table.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"place it on the table.\"},\n"
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
@@ -487,7 +495,8 @@ static void test_ir_place_them(void **state)
               "    {\n"
               "      \"action\": \"place\",\n"
               "      \"hand\": \"left\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, \"text\": \"place them on the table.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, "
+              "\"text\": \"place them on the table.\"},\n"
               "      \"object\": {\"id\": \"3\", \"name\": \"cup 2\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
@@ -506,7 +515,8 @@ static void test_ir_place_them(void **state)
               "    {\n"
               "      \"action\": \"place\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, \"text\": \"place them on the table.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, "
+              "\"text\": \"place them on the table.\"},\n"
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
@@ -534,7 +544,8 @@ static void test_ir_carry_via(void **state)
               "    {\n"
               "      \"action\": \"carry\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"carry it to the crate via the door.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"carry it to the crate via the door.\"},\n"
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"4\", \"name\": \"crate\"},\n"
               "      \"constraints\": [\n"
@@ -562,7 +573,8 @@ static void test_ir_walk_holding_is_carry(void **state)
               "    {\n"
               "      \"action\": \"pick\",\n"
               "      \"hand\": \"both\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, \"text\": \"pick the crate with both hands.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, "
+              "\"text\": \"pick the crate with both hands.\"},\n"
               "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -588,7 +600,8 @@ static void test_ir_walk_holding_is_carry(void **state)
               "    {\n"
               "      \"action\": \"carry\",\n"
               "      \"hand\": \"both\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"walk to the door.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"walk to the door.\"},\n"
               "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -614,7 +627,8 @@ static void test_ir_insert(void **state)
               "    {\n"
               "      \"action\": \"insert\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"insert it into the plate.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"insert it into the plate.\"},\n"
               "      \"object\": {\"id\": \"7\", \"name\": \"pin\"},\n"
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"constraints\": [\n"
@@ -648,7 +662,8 @@ static void test_ir_screw_by_hand(void **state)
               "    {\n"
               "      \"action\": \"screw\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"screw it into the plate.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"screw it into the plate.\"},\n"
               "      \"object\": {\"id\": \"6\", \"name\": \"bolt M5\"},\n"
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"params\": {\"turns\": 5},\n"
@@ -678,12 +693,16 @@ static void test_ir_screw_by_hand(void **state)
 static void test_ir_screw_part_and_tool(void **state)
 {
     (void)state;
-    expect_ir("walk to the table.\npick up the screwdriver with the right hand.\npick the bolt M5 with the left hand.\nscrew the bolt M5 into the plate using the driver with 3 turns.", 3,
+    expect_ir("walk to the table.\npick up the screwdriver with the right hand.\n"
+              "pick the bolt M5 with the left hand.\n"
+              "screw the bolt M5 into the plate using the driver with 3 turns.",
+              3,
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"screw\",\n"
               "      \"hand\": \"both\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, \"text\": \"screw the bolt M5 into the plate using the driver with 3 turns.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 4, \"column\": 1, "
+              "\"text\": \"screw the bolt M5 into the plate using the driver with 3 turns.\"},\n"
               "      \"object\": {\"id\": \"6\", \"name\": \"bolt M5\"},\n"
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"tool\": {\"id\": \"8\", \"name\": \"screwdriver\"},\n"
@@ -714,12 +733,15 @@ static void test_ir_screw_part_and_tool(void **state)
 static void test_ir_screw_inserted_with_tool(void **state)
 {
     (void)state;
-    expect_ir("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\ninsert it into the plate.\npick up the screwdriver.\nscrew the bolt M5 into the plate using the screwdriver.", 6,
+    expect_ir("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+              "insert it into the plate.\npick up the screwdriver.\n"
+              "screw the bolt M5 into the plate using the screwdriver.", 6,
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"screw\",\n"
               "      \"hand\": \"right\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 7, \"column\": 1, \"text\": \"screw the bolt M5 into the plate using the screwdriver.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 7, \"column\": 1, "
+              "\"text\": \"screw the bolt M5 into the plate using the screwdriver.\"},\n"
               "      \"object\": {\"id\": \"6\", \"name\": \"bolt M5\"},\n"
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"tool\": {\"id\": \"8\", \"name\": \"screwdriver\"},\n"
@@ -741,12 +763,14 @@ static void test_ir_screw_inserted_with_tool(void **state)
 static void test_ir_screw_inserted_by_hand(void **state)
 {
     (void)state;
-    expect_ir("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\ninsert it into the plate.\nscrew the bolt M5 into the plate with the left hand.", 5,
+    expect_ir("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+              "insert it into the plate.\nscrew the bolt M5 into the plate with the left hand.", 5,
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"screw\",\n"
               "      \"hand\": \"left\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 6, \"column\": 1, \"text\": \"screw the bolt M5 into the plate with the left hand.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 6, \"column\": 1, "
+              "\"text\": \"screw the bolt M5 into the plate with the left hand.\"},\n"
               "      \"object\": {\"id\": \"6\", \"name\": \"bolt M5\"},\n"
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"params\": {\"turns\": 5},\n"
@@ -772,7 +796,8 @@ static void test_ir_transfer(void **state)
               "    {\n"
               "      \"action\": \"transfer\",\n"
               "      \"hand\": \"left\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, \"text\": \"transfer it to the left hand.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 3, \"column\": 1, "
+              "\"text\": \"transfer it to the left hand.\"},\n"
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"constraints\": [\n"
               "        {\n"
@@ -805,7 +830,8 @@ static void test_ir_look_and_wait(void **state)
               "  \"actions\": [\n"
               "    {\n"
               "      \"action\": \"look_at\",\n"
-              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"look at the lamp.\"},\n"
+              "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
+              "\"text\": \"look at the lamp.\"},\n"
               "      \"object\": {\"id\": \"12\", \"name\": \"lamp\"},\n"
               "      \"params\": {\"look_at\": [0, 210, -250]}\n"
               "    },\n"
@@ -844,7 +870,8 @@ static void test_diag_no_attribute_match(void **state)
 {
     (void)state;
     expect_diags("pick the green cup.",
-                 "plan.wi:1:6: error: no cup matches 'the green cup': the scene has 'cup 1' (id 2, red) and 'cup 2' (id 3, blue)\n");
+                 "plan.wi:1:6: error: no cup matches 'the green cup': the scene has 'cup 1' (id 2, "
+                 "red) and 'cup 2' (id 3, blue)\n");
 }
 
 static void test_diag_ambiguous_type(void **state)
@@ -872,7 +899,8 @@ static void test_diag_it_with_two_objects(void **state)
 {
     (void)state;
     expect_diags("walk to the table.\npick cup 1.\npick cup 2.\nplace it on the table.",
-                 "plan.wi:4:7: error: 'it' is ambiguous: the left hand holds 'cup 2' and the right hand holds 'cup 1'\n");
+                 "plan.wi:4:7: error: 'it' is ambiguous: the left hand holds 'cup 2' and the right hand holds 'cup "
+                 "1'\n");
 }
 
 static void test_diag_place_unheld(void **state)
@@ -907,7 +935,8 @@ static void test_diag_one_hand_too_wide(void **state)
 {
     (void)state;
     expect_diags("walk to the table.\npick the board with the left hand.",
-                 "plan.wi:2:16: error: 'board' needs both hands: 0.80 m across is more than the 0.45 m one hand can hold\n");
+                 "plan.wi:2:16: error: 'board' needs both hands: 0.80 m across is more than the 0.45 m one hand can "
+                 "hold\n");
 }
 
 static void test_diag_two_hands_needed_one_busy(void **state)
@@ -997,7 +1026,8 @@ static void test_diag_insert_without_hole(void **state)
 static void test_diag_holes_taken(void **state)
 {
     (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\ninsert it into the plate.\npick cup 1.\ninsert it into the plate.",
+    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+                 "insert it into the plate.\npick cup 1.\ninsert it into the plate.",
                  "plan.wi:7:16: error: every hole or socket of 'plate' is taken\n");
 }
 
@@ -1032,14 +1062,16 @@ static void test_diag_screw_without_thread(void **state)
 static void test_diag_screw_in_plain_hole(void **state)
 {
     (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick up the screwdriver.\nscrew the pin into the plate using the screwdriver.",
+    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick up the screwdriver.\n"
+                 "screw the pin into the plate using the screwdriver.",
                  "plan.wi:5:7: error: 'pin' sits in a plain hole of 'plate'; screws need a thread\n");
 }
 
 static void test_diag_screw_by_hand_hands_full(void **state)
 {
     (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\ninsert it into the plate.\npick cup 1.\npick cup 2.\nscrew the bolt M5 into the plate.",
+    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+                 "insert it into the plate.\npick cup 1.\npick cup 2.\nscrew the bolt M5 into the plate.",
                  "plan.wi:8:1: error: no free hand to turn 'bolt M5': both hands are full\n");
 }
 
@@ -1095,7 +1127,8 @@ static void test_diag_walk_to_object_without_place(void **state)
 static void test_diag_too_many_via(void **state)
 {
     (void)state;
-    expect_diags("walk to the table via the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door, the door.",
+    expect_diags("walk to the table via the door, the door, the door, the door, the door, the door, the door, "
+                 "the door, the door, the door, the door, the door, the door, the door, the door, the door, the door.",
                  "plan.wi:1:183: error: at most 16 'via' places\n");
 }
 
@@ -1145,22 +1178,26 @@ static void test_diag_warn_too_high(void **state)
 {
     (void)state;
     expect_diags("walk to the shelf.\npick the top box.",
-                 "plan.wi:2:1: warning: the right hand's target in 'pick the top box' is outside the reach envelope (2.00 m high, above the highest reach of 1.80 m)\n");
+                 "plan.wi:2:1: warning: the right hand's target in 'pick the top box' is outside the reach envelope "
+                 "(2.00 m high, above the highest reach of 1.80 m)\n");
 }
 
 static void test_diag_warn_too_far(void **state)
 {
     (void)state;
     expect_diags("walk to the table.\npick the board with both hands.",
-                 "plan.wi:2:1: warning: the left hand's target in 'pick the board with both hands' is outside the reach envelope (0.96 m from the shoulder, 0.66 m reachable at 0.91 m high)\n"
-                 "plan.wi:2:1: warning: the right hand's target in 'pick the board with both hands' is outside the reach envelope (0.70 m from the shoulder, 0.66 m reachable at 0.91 m high)\n");
+                 "plan.wi:2:1: warning: the left hand's target in 'pick the board with both hands' is outside the "
+                 "reach envelope (0.96 m from the shoulder, 0.66 m reachable at 0.91 m high)\n"
+                 "plan.wi:2:1: warning: the right hand's target in 'pick the board with both hands' is outside the "
+                 "reach envelope (0.70 m from the shoulder, 0.66 m reachable at 0.91 m high)\n");
 }
 
 static void test_diag_warn_path_crosses_obstacle(void **state)
 {
     (void)state;
     expect_diags("walk to the table.\nwalk to the crate.",
-                 "plan.wi:2:1: warning: the path to 'crate' crosses obstacle 'crate'; add a 'via' place to walk around it\n");
+                 "plan.wi:2:1: warning: the path to 'crate' crosses obstacle 'crate'; add a 'via' place to walk "
+                 "around it\n");
 }
 
 static void test_diag_warn_sidestep_into_obstacle(void **state)
@@ -1173,9 +1210,12 @@ static void test_diag_warn_sidestep_into_obstacle(void **state)
 static void test_diag_no_cascade_after_error(void **state)
 {
     (void)state;
-    expect_diags("pick the cupp 1.\nplace it on the table.\ncarry it to the door.\npick cup 2 with the right hand.\ninsert cup 2 into the plate.",
+    /* errors that follow from the first are not reported; independent ones still are */
+    expect_diags("pick the cupp 1.\nplace it on the table.\ncarry it to the door.\npick cup 2 with the right hand.\n"
+                 "insert cup 2 into the plate.\npick cup 1.\npick the crate with the left hand.\npick the bolt M5.",
                  "plan.wi:1:6: error: unknown object 'the cupp 1'; did you mean 'cup 1'?\n"
-                 "plan.wi:4:1: note: walking to 'table' first\n");
+                 "plan.wi:4:1: note: walking to 'table' first\n"
+                 "plan.wi:7:16: error: 'crate' needs both hands: 8.0 kg is more than the 5.0 kg one hand may lift\n");
 }
 
 /* The KB id of the object step k handles. */
@@ -1290,6 +1330,28 @@ static void test_model_envelope_is_used(void **state)
     got = diagnostics(&r);
     assert_string_equal(got, "plan.wi: error: invalid reach envelope: level heights must increase\n");
     free(got);
+    run_free(&r);
+}
+
+static void test_syntax_errors_do_not_cascade(void **state)
+{
+    (void)state;
+    /* line 2 does not parse: the pick is lost, so "place it" must not complain;
+     * errors about the scene's names still are reported */
+    const char *plan = "walk to the table.\npick cup 1 with the the hand.\nplace it on the table.\nlook at the lamq.";
+    run r;
+    memset(&r, 0, sizeof r);
+    diag_sink_init(&r.d);
+    assert_int_equal(grammar_parse("plan.wi", plan, strlen(plan), &r.d, &r.ast), -1);
+    size_t syntax = r.d.count;
+    assert_int_equal(kb_open(&r.k, scene_db, &r.d), 0);
+    sema_options opt = sema_options_default();
+    opt.incomplete = 1;
+    assert_int_equal(sema_analyze(r.ast, r.k, &opt, &r.sp, &r.d), -1);
+    assert_int_equal(r.d.count, syntax + 1);
+    char got[512];
+    diag_format(&r.d.items[syntax], got, sizeof got);
+    assert_string_equal(got, "plan.wi:4:9: error: unknown object or place 'the lamq'; did you mean 'lamp'?");
     run_free(&r);
 }
 
@@ -1447,6 +1509,7 @@ int main(void)
         cmocka_unit_test(test_place_put_on_in_at_agree),
         cmocka_unit_test(test_scene_header_must_match),
         cmocka_unit_test(test_model_envelope_is_used),
+        cmocka_unit_test(test_syntax_errors_do_not_cascade),
         cmocka_unit_test(test_examples_check_and_lower),
     };
     return cmocka_run_group_tests(tests, make_scene, NULL);

@@ -219,30 +219,44 @@ static int fails_right_of(void *user, const double *const *params, double *r, do
     return 0;
 }
 
-static void test_failing_callback_rejects_steps(void **state)
+typedef struct {
+    int rc, eval_rc;
+    double x;
+    solver_result r;
+} failing_run;
+
+static void solve_failing(void *arg)
 {
-    (void)state;
+    failing_run *run = arg;
     diag_sink d;
     diag_sink_init(&d);
     solver_problem *p = solver_problem_new(&d);
-    double x = 0;
-    int b = solver_add_block(p, &x, 1);
+    run->x = 0;
+    int b = solver_add_block(p, &run->x, 1);
     solver_residual res = {.nresiduals = 1, .nblocks = 1, .blocks = &b, .fn = fails_right_of,
                            .analytic_jacobian = 1, .loss = SOLVER_LOSS_CAUCHY, .loss_scale = 1};
-    assert_int_equal(solver_add_residual(p, &res), 0);
+    solver_add_residual(p, &res);
     solver_options o;
     solver_options_default(&o);
     o.max_iterations = 50;
-    solver_result r;
-    int rc = solver_solve(p, &o, &r);
-    assert_true(x <= 0.3);
-    if (rc == 0) assert_true(r.final_cost <= r.initial_cost);
-    else assert_int_equal(r.termination, SOLVER_FAILED);
-    x = 0.5;
-    double cost;
-    assert_int_equal(solver_evaluate_cost(p, &cost), -1);
+    run->rc = solver_solve(p, &o, &run->r);
+    double saved = run->x, cost;
+    run->x = 0.5;
+    run->eval_rc = solver_evaluate_cost(p, &cost);
+    run->x = saved;
     solver_problem_free(p);
     diag_sink_free(&d);
+}
+
+static void test_failing_callback_rejects_steps(void **state)
+{
+    (void)state;
+    failing_run run;
+    assert_int_equal(run_captured(solve_failing, &run), 0); /* Ceres' warnings stay silent too */
+    assert_true(run.x <= 0.3);
+    if (run.rc == 0) assert_true(run.r.final_cost <= run.r.initial_cost);
+    else assert_int_equal(run.r.termination, SOLVER_FAILED);
+    assert_int_equal(run.eval_rc, -1);
 }
 
 int main(void)

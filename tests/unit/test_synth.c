@@ -1,0 +1,398 @@
+/* test_synth.c — the synthesis runtime on a small model trained here from real capture
+ * (Bandai-Namco walks, HDM05 high grabs): constraints reached, determinism, seams,
+ * sidecar round trip, and malformed or unsupported plans refused. */
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "runtime/core/bvh.h"
+#include "runtime/offline/train.h"
+#include "runtime/synth/model_store.h"
+#include "runtime/synth/sidecar.h"
+#include "runtime/synth/synth.h"
+#include "tests/support/testutil.h"
+
+#define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
+
+static motion_model model;
+static const char *model_file;
+
+static int setup(void **state)
+{
+    (void)state;
+    char cwd[PATH_MAX], map[PATH_MAX + 64], root[PATH_MAX + 64];
+    if (!getcwd(cwd, sizeof cwd)) return -1;
+    snprintf(map, sizeof map, "%s/examples/models/hdm05_to_bandai.map", cwd);
+    const char *mocap = test_mocap_dir();
+    if (mocap[0] == '/') snprintf(root, sizeof root, "%s", mocap);
+    else snprintf(root, sizeof root, "%s/%s", cwd, mocap);
+    char text[16384];
+    snprintf(text, sizeof text,
+             "data_root %s\n"
+             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
+             "max_samples 60\nmin_samples 3\ngmm_kmax 2\nseed 3\nspatial_tolerance 0.004\n"
+             "action walk walk\n"
+             "action pick reach\n"
+             "source walks\n"
+             "  format bvh\n"
+             "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
+             "  action walk\n"
+             "source grabs\n"
+             "  format amc\n"
+             "  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc\n"
+             "  asf hdm05/asf/HDM_{2}.asf\n"
+             "  fps 120\n"
+             "  map %s\n"
+             "  action pick\n",
+             root, map);
+    const char *mf = test_tmp_path("synth.train");
+    test_write_file(mf, text);
+    model_file = test_tmp_path("synth.model");
+    diag_sink d;
+    diag_sink_init(&d);
+    train_options o = {NULL, NULL, 2};
+    int rc = train_model_file(mf, NULL, model_file, &o, NULL, &d);
+    if (!rc) rc = model_load(model_file, &model, &d);
+    diag_print(&d, stderr);
+    diag_sink_free(&d);
+    return rc;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    model_free(&model);
+    return 0;
+}
+
+/* A plan from motionc-ir JSON text. */
+static void parse_plan(const char *json, ir_plan *p)
+{
+    diag_sink d;
+    diag_sink_init(&d);
+    int rc = ir_parse("plan.json", json, strlen(json), p, &d);
+    diag_print(&d, stderr);
+    diag_sink_free(&d);
+    assert_int_equal(rc, 0);
+}
+
+static void run_plan(ir_plan *p, uint64_t seed, motion *mo, sidecar *sc)
+{
+    synth_options o;
+    synth_options_default(&o);
+    o.seed = seed;
+    diag_sink d;
+    diag_sink_init(&d);
+    int rc = synth_plan(&model, model_file, p, &o, mo, sc, NULL, &d);
+    diag_print(&d, stderr);
+    diag_sink_free(&d);
+    assert_int_equal(rc, 0);
+    assert_true(mo->nframes > 10);
+}
+
+static const char walk_json[] =
+    "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+    " \"start\": {\"position\": [10, 0, -20], \"facing_deg\": 0},\n"
+    " \"actions\": [{\"action\": \"walk\", \"source\": {\"file\": \"t.wi\", \"line\": 1, \"text\": \"walk.\"},\n"
+    "   \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
+    "     \"points\": [[10, null, -20], [10, null, 100], [14, null, 200], [20, null, 300]]}]}]}\n";
+
+static vec3 joint_at(const motion *mo, int frame, int joint)
+{
+    vec3 *g = malloc((size_t)model.skel.njoints * sizeof *g);
+    assert_non_null(g);
+    fk_frame(&model.skel, mo, frame, g, NULL);
+    vec3 p = g[joint];
+    free(g);
+    return p;
+}
+
+static void test_walk_reaches_path_end(void **state)
+{
+    (void)state;
+    ir_plan p;
+    parse_plan(walk_json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    /* measured on the motion itself, not taken from the sidecar */
+    vec3 h = joint_at(&mo, mo.nframes - 1, model.root_joint);
+    double err = hypot(h.x - 20, h.z - 300);
+    printf("hips at path end: %.2f cm from the target (%d frames)\n", err, mo.nframes);
+    assert_true(err <= 5.0);
+    /* the hips walked forward the whole way, never back */
+    vec3 start = joint_at(&mo, 0, model.root_joint);
+    assert_true(fabs(start.z + 20) < 10.0 && fabs(start.x - 10) < 10.0);
+    assert_int_equal(sc.nactions, 1);
+    assert_int_equal(sc.actions[0].nconstraints, 1);
+    assert_true(fabs(sc.actions[0].constraints[0].error_cm - err) < 0.01);
+    assert_int_equal(sc.actions[0].first, 0);
+    assert_int_equal(sc.actions[0].last, mo.nframes - 1);
+    assert_string_equal(sc.actions[0].source_text, "walk.");
+    assert_true(sc.actions[0].nprims >= 4); /* 3.2 m in steps of ~60 cm */
+    assert_int_equal(sc.nframes, mo.nframes);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
+/* The right hand's contact target relative to the worker, inside the reach
+ * envelope the model measured (its middle). */
+static vec3 envelope_target(vec3 stand)
+{
+    int reach = model_find(&model, "pickRight_reach");
+    assert_true(reach >= 0);
+    const model_stats *st = &model.prims[reach].stats;
+    assert_true(st->ncontacts > 0);
+    vec3 mid = vec3_scale(vec3_add(st->contact_min_cm, st->contact_max_cm), 0.5);
+    /* stance frame x left, y up, z forward; facing +Z: left is +X */
+    return vec3_make(stand.x + mid.x, mid.y, stand.z + mid.z);
+}
+
+static void test_pick_reaches_hand_target(void **state)
+{
+    (void)state;
+    vec3 t = envelope_target(vec3_make(0, 0, 0));
+    char json[1024];
+    snprintf(json, sizeof json,
+             "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+             " \"actions\": [{\"action\": \"pick\", \"hand\": \"right\",\n"
+             "   \"constraints\": [{\"type\": \"keyframe\", \"joint\": \"RightHand\", \"label\": \"contact\",\n"
+             "     \"position\": [%.3f, %.3f, %.3f]}],\n"
+             "   \"events\": [{\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"7\"}]}]}\n",
+             t.x + 4, t.y - 3, t.z + 5);
+    ir_plan p;
+    parse_plan(json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    const sidecar_action *a = &sc.actions[0];
+    assert_int_equal(a->nconstraints, 1);
+    int hand = skel_find(&model.skel, "Hand_R");
+    vec3 h = joint_at(&mo, a->constraints[0].frame, hand);
+    double err = vec3_dist(h, vec3_make(t.x + 4, t.y - 3, t.z + 5));
+    printf("hand at contact: %.3f cm from the target (frame %d)\n", err, a->constraints[0].frame);
+    assert_true(err <= 2.0);
+    /* the attach event sits at the contact label's frame */
+    assert_int_equal(a->nevents, 1);
+    assert_int_equal(a->events[0].frame, a->constraints[0].frame);
+    assert_string_equal(a->events[0].object, "7");
+    int found = 0;
+    for (size_t i = 0; i < a->nlabels; i++) found |= strcmp(a->labels[i].label, "contact") == 0;
+    assert_true(found);
+    /* reach then retrieve, both captured */
+    assert_int_equal(a->nprims, 2);
+    assert_string_equal(a->prims[0].name, "pickRight_reach");
+    assert_int_equal(a->prims[1].origin, SIDECAR_CAPTURED);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
+static char *slurp(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *b = malloc((size_t)n + 1);
+    assert_non_null(b);
+    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
+    fclose(f);
+    *len = (size_t)n;
+    return b;
+}
+
+static void write_outputs(uint64_t seed, const char *bvh, const char *json)
+{
+    ir_plan p;
+    parse_plan(walk_json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, seed, &mo, &sc);
+    assert_int_equal(bvh_write_file(bvh, &model.skel, &mo, NULL), 0);
+    assert_int_equal(sidecar_write_file(&sc, json, NULL), 0);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
+static void test_same_seed_same_bytes(void **state)
+{
+    (void)state;
+    write_outputs(7, test_tmp_path("a.bvh"), test_tmp_path("a.json"));
+    write_outputs(7, test_tmp_path("b.bvh"), test_tmp_path("b.json"));
+    size_t la, lb, ja, jb;
+    char *a = slurp(test_tmp_path("a.bvh"), &la), *b = slurp(test_tmp_path("b.bvh"), &lb);
+    char *x = slurp(test_tmp_path("a.json"), &ja), *y = slurp(test_tmp_path("b.json"), &jb);
+    assert_true(la == lb && memcmp(a, b, la) == 0);
+    assert_true(ja == jb && memcmp(x, y, ja) == 0);
+    free(a);
+    free(b);
+    free(x);
+    free(y);
+}
+
+static void test_sidecar_round_trip(void **state)
+{
+    (void)state;
+    const char *path = test_tmp_path("a.json");
+    write_outputs(7, test_tmp_path("a.bvh"), path);
+    sidecar sc;
+    diag_sink d;
+    diag_sink_init(&d);
+    assert_int_equal(sidecar_read_file(path, &sc, &d), 0);
+    char *again = sidecar_dumps(&sc);
+    size_t len;
+    char *orig = slurp(path, &len);
+    assert_non_null(again);
+    assert_true(strlen(again) + 1 == len && memcmp(again, orig, len - 1) == 0);
+    assert_int_equal(sc.seed, 7);
+    assert_non_null(sidecar_action_at(&sc, 0));
+    assert_null(sidecar_action_at(&sc, sc.nframes));
+    free(again);
+    free(orig);
+    sidecar_free(&sc);
+    /* a broken sidecar names the file and the JSON path */
+    test_write_file(test_tmp_path("bad.json"),
+                    "{\"format\": \"motionc-sidecar\", \"version\": 1, \"ir\": \"\", \"model\": {\"file\": \"m\", "
+                    "\"fps\": 30, \"joints\": 2}, \"seed\": 1, \"frames\": 3, \"actions\": [{\"index\": 0, "
+                    "\"action\": \"walk\", \"hand\": \"none\", \"frames\": [2, 1]}]}");
+    assert_int_equal(sidecar_read_file(test_tmp_path("bad.json"), &sc, &d), -1);
+    char buf[256];
+    diag_first_error(&d, buf, sizeof buf);
+    assert_non_null(strstr(buf, "bad.json"));
+    assert_non_null(strstr(buf, "actions[0]"));
+    assert_non_null(strstr(buf, "frames"));
+    diag_sink_free(&d);
+}
+
+/* Largest joint acceleration (cm/frame^2) at frame f. */
+static double frame_acc(const vec3 *g, int nj, int f)
+{
+    double m = 0;
+    for (int j = 0; j < nj; j++) {
+        vec3 a = vec3_add(vec3_sub(g[(size_t)(f + 1) * nj + j], vec3_scale(g[(size_t)f * nj + j], 2)),
+                          g[(size_t)(f - 1) * nj + j]);
+        if (vec3_len(a) > m) m = vec3_len(a);
+    }
+    return m;
+}
+
+static void test_seams_show_no_acceleration_spike(void **state)
+{
+    (void)state;
+    ir_plan p;
+    parse_plan(walk_json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    int nj = model.skel.njoints;
+    vec3 *g = malloc((size_t)mo.nframes * nj * sizeof *g);
+    assert_non_null(g);
+    fk_range(&model.skel, &mo, 0, mo.nframes, g);
+    const sidecar_action *a = &sc.actions[0];
+    /* the data's own: interior frames of the primitives, away from every seam */
+    double interior = 0, seam = 0;
+    for (int f = 1; f + 1 < mo.nframes; f++) {
+        int near = 0;
+        for (size_t i = 1; i < a->nprims; i++) near |= abs(f - a->prims[i].first) <= 2;
+        double acc = frame_acc(g, nj, f);
+        if (near && acc > seam) seam = acc;
+        if (!near && acc > interior) interior = acc;
+    }
+    printf("max acceleration: seams %.2f, primitive interiors %.2f cm/frame^2\n", seam, interior);
+    assert_true(seam > 0 && interior > 0);
+    assert_true(seam <= 1.25 * interior);
+    free(g);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
+/* synth_plan refuses the plan, leaves no output and says why (fragment of its first error). */
+static void expect_refused(ir_plan *p, const char *fragment)
+{
+    diag_sink d;
+    diag_sink_init(&d);
+    motion mo;
+    sidecar sc;
+    synth_options o;
+    synth_options_default(&o);
+    assert_int_equal(synth_plan(&model, model_file, p, &o, &mo, &sc, NULL, &d), -1);
+    assert_int_equal(mo.nframes, 0);
+    assert_int_equal(sc.nactions, 0);
+    char buf[512];
+    diag_first_error(&d, buf, sizeof buf);
+    printf("refused: %s\n", buf);
+    assert_non_null(strstr(buf, fragment));
+    diag_sink_free(&d);
+}
+
+static void test_bad_plans_are_refused(void **state)
+{
+    (void)state;
+    ir_plan p;
+    /* a joint the skeleton lacks */
+    ir_plan_init(&p, "code");
+    ir_action *a = ir_add_action(&p, IR_PICK);
+    a->hand = IR_HAND_RIGHT;
+    ir_add_keyframe(a, "Tail", "contact", ir_point_xyz(vec3_make(0, 140, 60)));
+    expect_refused(&p, "joint \"Tail\" is not in the skeleton");
+    ir_free(&p);
+    /* a NaN target */
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_PICK);
+    a->hand = IR_HAND_RIGHT;
+    ir_add_keyframe(a, "Hand_R", "contact", ir_point_xyz(vec3_make(0, NAN, 60)));
+    expect_refused(&p, "NaN");
+    ir_free(&p);
+    /* an empty trajectory */
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_WALK);
+    ir_add_trajectory(a, "Hips", NULL, 0);
+    expect_refused(&p, "empty trajectory");
+    ir_free(&p);
+    /* a walk without a path */
+    ir_plan_init(&p, "code");
+    ir_add_action(&p, IR_WALK);
+    expect_refused(&p, "trajectory");
+    ir_free(&p);
+    /* an action the model has no primitive for */
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_SCREW);
+    a->hand = IR_HAND_RIGHT;
+    ir_add_keyframe(a, "Hand_R", "contact", ir_point_xyz(vec3_make(0, 100, 50)));
+    expect_refused(&p, "the model has no primitive for screw");
+    ir_free(&p);
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_PICK);
+    a->hand = IR_HAND_LEFT;
+    ir_add_keyframe(a, "Hand_L", "contact", ir_point_xyz(vec3_make(0, 140, 60)));
+    expect_refused(&p, "the model has no primitive for pick with the hand left");
+    ir_free(&p);
+    /* a label no primitive of the action has */
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_PICK);
+    a->hand = IR_HAND_RIGHT;
+    ir_add_keyframe(a, "Hand_R", "grip", ir_point_xyz(vec3_make(0, 140, 60)));
+    expect_refused(&p, "no label \"grip\"");
+    ir_free(&p);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_walk_reaches_path_end),
+        cmocka_unit_test(test_pick_reaches_hand_target),
+        cmocka_unit_test(test_same_seed_same_bytes),
+        cmocka_unit_test(test_sidecar_round_trip),
+        cmocka_unit_test(test_seams_show_no_acceleration_spike),
+        cmocka_unit_test(test_bad_plans_are_refused),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
