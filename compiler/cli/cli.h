@@ -5,6 +5,7 @@
 
 #include "runtime/core/diag.h"
 #include "runtime/core/skeleton.h"
+#include "runtime/synth/sidecar.h"
 
 enum { CLI_OK = 0, CLI_INPUT_ERROR = 1, CLI_USAGE = 2 };
 
@@ -28,6 +29,18 @@ int cli_usage_error(const char *usage, const char *fmt, ...) __attribute__((form
  * source's units (skel->unit_cm tells them). */
 int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skeleton *skel, motion *mot,
                     diag_sink *d);
+
+/* Parses a decimal integer in [0, max] (no sign, nothing after it). 0 or -1. */
+int cli_parse_uint(const char *text, unsigned long long max, unsigned long long *out);
+
+/* Where the sidecar of a motion goes: OUT.bvh -> OUT.json, other names get
+ * ".json" appended.  malloc'd; NULL when out of memory. */
+char *cli_sidecar_path(const char *bvh_path);
+
+/* Writes a synthesised motion and its sidecar, each atomically: both files or
+ * neither (a BVH just written is removed when its sidecar cannot be). 0 or -1. */
+int cli_write_motion(const char *bvh_path, const char *sidecar_path, const skeleton *s, const motion *m,
+                     const sidecar *sc, diag_sink *d);
 
 int cmd_info(int argc, char **argv);
 int cmd_convert(int argc, char **argv);

@@ -1,6 +1,9 @@
+#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "compiler/cli/cli.h"
 #include "runtime/core/asf.h"
@@ -29,6 +32,37 @@ int cli_usage_error(const char *usage, const char *fmt, ...)
     va_end(ap);
     fputs(usage, stderr);
     return CLI_USAGE;
+}
+
+int cli_parse_uint(const char *text, unsigned long long max, unsigned long long *out)
+{
+    char *end;
+    if (text[0] < '0' || text[0] > '9') return -1;
+    errno = 0;
+    unsigned long long v = strtoull(text, &end, 10);
+    if (*end || errno || v > max) return -1;
+    *out = v;
+    return 0;
+}
+
+char *cli_sidecar_path(const char *bvh_path)
+{
+    size_t n = strlen(bvh_path);
+    char *p = malloc(n + 6);
+    if (!p) return NULL;
+    memcpy(p, bvh_path, n + 1);
+    if (n > 4 && strcmp(bvh_path + n - 4, ".bvh") == 0) p[n - 4] = 0;
+    strcat(p, ".json");
+    return p;
+}
+
+int cli_write_motion(const char *bvh_path, const char *sidecar_path, const skeleton *s, const motion *m,
+                     const sidecar *sc, diag_sink *d)
+{
+    if (bvh_write_file(bvh_path, s, m, d)) return -1;
+    if (sidecar_write_file(sc, sidecar_path, d) == 0) return 0;
+    if (strcmp(bvh_path, "-") != 0) unlink(bvh_path);
+    return -1;
 }
 
 int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skeleton *skel, motion *mot,

@@ -21,16 +21,11 @@ static const char usage[] =
     "  --json         print the report as JSON\n"
     "Exit status: 0 same within tolerance, 1 different (or unreadable input), 2 usage.\n";
 
-/* "X.bvh" -> "X.json" when that file exists; NULL otherwise. */
+/* The sidecar beside a motion (X.bvh -> X.json) when that file exists; NULL otherwise. */
 static char *sidecar_beside(const char *bvh)
 {
-    size_t n = strlen(bvh);
-    if (n < 4 || strcmp(bvh + n - 4, ".bvh") != 0) return NULL;
-    char *p = malloc(n + 2);
-    if (!p) return NULL;
-    memcpy(p, bvh, n - 4);
-    strcpy(p + n - 4, ".json");
-    if (access(p, R_OK) == 0) return p;
+    char *p = cli_sidecar_path(bvh);
+    if (p && access(p, R_OK) == 0) return p;
     free(p);
     return NULL;
 }
@@ -69,10 +64,8 @@ int cmd_diff(int argc, char **argv)
         if (strcmp(argv[i], "--tol") == 0 && i + 1 < argc) {
             if (mdiff_parse_length(argv[++i], &tol)) return cli_usage_error(usage, "bad --tol '%s'", argv[i]);
         } else if (strcmp(argv[i], "--frame-tol") == 0 && i + 1 < argc) {
-            char *end;
-            long v = strtol(argv[++i], &end, 10);
-            if (*end || end == argv[i] || v < 0 || v > 1000000)
-                return cli_usage_error(usage, "bad --frame-tol '%s'", argv[i]);
+            unsigned long long v;
+            if (cli_parse_uint(argv[++i], 1000000, &v)) return cli_usage_error(usage, "bad --frame-tol '%s'", argv[i]);
             frame_tol = (int)v;
         } else if (strcmp(argv[i], "--sidecars") == 0 && i + 2 < argc) {
             sidecars[0] = argv[++i];

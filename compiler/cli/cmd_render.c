@@ -1,6 +1,5 @@
 /* motionc render — contact sheet and trajectory plots of a motion as PNG. */
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "compiler/cli/cli.h"
@@ -28,9 +27,8 @@ int cmd_render(int argc, char **argv)
         if (strcmp(argv[i], "-o") == 0 && i + 1 < argc) out = argv[++i];
         else if (strcmp(argv[i], "--sidecar") == 0 && i + 1 < argc) sidecar_path = argv[++i];
         else if (strcmp(argv[i], "--every") == 0 && i + 1 < argc) {
-            char *end;
-            long v = strtol(argv[++i], &end, 10);
-            if (*end || v < 1 || v > 1000000) return cli_usage_error(usage, "bad --every '%s'", argv[i]);
+            unsigned long long v;
+            if (cli_parse_uint(argv[++i], 1000000, &v) || v < 1) return cli_usage_error(usage, "bad --every '%s'", argv[i]);
             every = (int)v;
         } else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
         else if (!file) file = argv[i];

@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "compiler/cli/cli.h"
@@ -32,6 +33,13 @@ static char *sidecar_path_for(const char *bvh)
     if (n > 4 && strcmp(bvh + n - 4, ".bvh") == 0) p[n - 4] = 0;
     strcat(p, ".json");
     return p;
+}
+
+/* Whether two paths name one existing file. */
+static int same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
 int cmd_synth(int argc, char **argv)
@@ -77,6 +85,8 @@ int cmd_synth(int argc, char **argv)
     sidecar sc;
     synth_stats st;
     int rc = side ? 0 : diag_error(&d, NULL, 0, 0, "out of memory");
+    if (!rc && same_file(side, ir_path))
+        rc = diag_error(&d, side, 0, 0, "the sidecar would overwrite the IR input; name it with --sidecar");
     if (!rc) rc = ir_read_file(ir_path, &plan, &d);
     if (!rc) rc = model_load(model_path, &m, &d);
     if (!rc) rc = synth_plan(&m, model_path, &plan, &o, &mo, &sc, &st, &d);

@@ -9,7 +9,7 @@ static const cli_command commands[] = {
     {"convert", "convert, resample or retarget a motion to BVH", cmd_convert},
     {"kb", "build a scene knowledge base from scene SQL", cmd_kb},
     {"check", "parse a plan and resolve it against a scene", cmd_check},
-    {"compile", "compile a plan (--emit=tokens|ast|ir)", cmd_compile},
+    {"compile", "compile plans to motion (BVH + sidecar); batches with -j; --emit=tokens|ast|ir", cmd_compile},
     {"parse", "syntax-check a plan; --emit=tokens|ast prints them", cmd_parse},
     {"train", "build the statistical motion model from a training manifest", cmd_train},
     {"model-info", "per-primitive statistics of a model (samples, latent dim, AIC, K, loglik)", cmd_model_info},

@@ -26,7 +26,6 @@ enum {
     IMAGE_W = MARGIN * 2 + ROW_LABEL_W + PANEL_W * PANEL_COLS,
 };
 #define PANEL_H (PANEL_LABEL_H + SIDE_H + TOP_H)
-#define GRID_CM 50.0
 
 typedef struct {
     double r, g, b;
@@ -52,7 +51,15 @@ typedef struct {
     body_roles roles;
     int side_axis;   /* horizontal axis of the side view: 0 (x) or 2 (z), the hips' main travel */
     double top_cm;   /* highest point over the clip */
+    double grid_cm;  /* world grid of the panels: 50 cm for a human in cm */
 } scene;
+
+/* A "nice" tick step (1, 2 or 5 times a power of ten) for about n ticks over range. */
+static double nice_step(double range, int n)
+{
+    double raw = range / n, p = pow(10, floor(log10(raw))), f = raw / p;
+    return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
+}
 
 static int scene_init(scene *sc, const skeleton *s, const motion *m, const sidecar *side_car)
 {
@@ -94,6 +101,7 @@ static int scene_init(scene *sc, const skeleton *s, const motion *m, const sidec
         for (int a = 0; a < 3; a++) lo[a] = fmin(lo[a], vec3_get(h, a)), hi[a] = fmax(hi[a], vec3_get(h, a));
     }
     sc->side_axis = hi[0] - lo[0] > hi[2] - lo[2] ? 0 : 2;
+    sc->grid_cm = nice_step(sc->top_cm > 1 ? sc->top_cm : 200, 4);
     return 0;
 }
 
@@ -127,13 +135,6 @@ static void line(cairo_t *cr, double x0, double y0, double x1, double y1)
     cairo_move_to(cr, x0, y0);
     cairo_line_to(cr, x1, y1);
     cairo_stroke(cr);
-}
-
-/* A "nice" tick step (1, 2 or 5 times a power of ten) for about n ticks over range. */
-static double nice_step(double range, int n)
-{
-    double raw = range / n, p = pow(10, floor(log10(raw))), f = raw / p;
-    return (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10) * p;
 }
 
 /* A data rectangle mapped onto a pixel box; y_down flips the vertical axis
@@ -221,6 +222,7 @@ typedef struct {
     double scale;    /* px per cm */
     int top;         /* top view */
     int haxis;
+    double grid;     /* world grid step */
 } view;
 
 static void view_map(const view *v, vec3 p, double *x, double *y)
@@ -265,19 +267,19 @@ static void draw_figure(cairo_t *cr, const scene *sc, int f, const view *v)
     }
 }
 
-/* World grid lines every GRID_CM so progress between panels is visible. */
+/* World grid lines every v->grid so progress between panels is visible. */
 static void draw_cell_grid(cairo_t *cr, const view *v, double x, double y, double w, double h)
 {
     set_rgb(cr, C_GRID);
     cairo_set_line_width(cr, 1);
     double half_w = w / 2 / v->scale;
-    for (double g = floor((v->ref_h - half_w) / GRID_CM) * GRID_CM; g <= v->ref_h + half_w; g += GRID_CM) {
+    for (double g = floor((v->ref_h - half_w) / v->grid) * v->grid; g <= v->ref_h + half_w; g += v->grid) {
         double px = v->cx + (g - v->ref_h) * v->scale;
         line(cr, px, y, px, y + h);
     }
     if (v->top) {
         double half_h = h / 2 / v->scale;
-        for (double g = floor((v->ref_v - half_h) / GRID_CM) * GRID_CM; g <= v->ref_v + half_h; g += GRID_CM) {
+        for (double g = floor((v->ref_v - half_h) / v->grid) * v->grid; g <= v->ref_v + half_h; g += v->grid) {
             double py = v->cy + (g - v->ref_v) * v->scale;
             line(cr, x, py, x + w, py);
         }
@@ -306,8 +308,9 @@ static void draw_panel(cairo_t *cr, const scene *sc, int f, double x, double y, 
     }
     vec3 hips = at(sc, f, sc->roles.hips);
     double sy = y + PANEL_LABEL_H, ty = sy + SIDE_H;
-    view side = {x + PANEL_W / 2.0, sy + SIDE_H - 14, vec3_get(hips, sc->side_axis), 0, scale, 0, sc->side_axis};
-    view top = {x + PANEL_W / 2.0, ty + TOP_H / 2.0, hips.x, hips.z, scale, 1, 0};
+    view side = {x + PANEL_W / 2.0, sy + SIDE_H - 14, vec3_get(hips, sc->side_axis), 0, scale, 0, sc->side_axis,
+                 sc->grid_cm};
+    view top = {x + PANEL_W / 2.0, ty + TOP_H / 2.0, hips.x, hips.z, scale, 1, 0, sc->grid_cm};
     for (int k = 0; k < 2; k++) {
         const view *v = k ? &top : &side;
         double cy = k ? ty : sy, ch = k ? TOP_H : SIDE_H;
@@ -451,6 +454,10 @@ static void draw_height_plot(cairo_t *cr, const scene *sc, double x, double y, d
     set_rgb(cr, C_FRAME);
     cairo_set_line_width(cr, 1.2);
     line(cr, a.x, ax_py(&a, 0), a.x + a.w, ax_py(&a, 0)); /* floor */
+    /* keyframe labels go on the lowest text row where they do not overlap the previous one */
+    enum { LABEL_ROWS = 4 };
+    double row_end[LABEL_ROWS];
+    for (int k = 0; k < LABEL_ROWS; k++) row_end[k] = -INFINITY;
     for (size_t i = 0; sc->sc && i < sc->sc->nactions; i++) {
         const sidecar_action *act = &sc->sc->actions[i];
         char buf[96];
@@ -464,7 +471,13 @@ static void draw_height_plot(cairo_t *cr, const scene *sc, double x, double y, d
             cairo_set_dash(cr, &dash, 1, 0);
             line(cr, lx, a.y + 20, lx, a.y + a.h);
             cairo_set_dash(cr, NULL, 0, 0);
-            text(cr, lx + 3, a.y + a.h - 6, ALIGN_LEFT, 10, C_FRAME, act->labels[k].label);
+            cairo_set_font_size(cr, 10);
+            cairo_text_extents_t ext;
+            cairo_text_extents(cr, act->labels[k].label, &ext);
+            int row = 0;
+            while (row < LABEL_ROWS - 1 && row_end[row] > lx) row++;
+            row_end[row] = lx + ext.x_advance + 6;
+            text(cr, lx + 3, a.y + a.h - 6 - 12 * row, ALIGN_LEFT, 10, C_FRAME, act->labels[k].label);
         }
     }
     cairo_set_line_width(cr, 1.6);
@@ -521,12 +534,12 @@ static void draw_page(cairo_t *cr, const scene *sc, const render_options *opt, i
     snprintf(buf, sizeof buf,
              "%d frames at %g fps (%.2f s), %d joints; a panel every %d frames; grid %g cm; "
              "blue = left, red = right%s",
-             sc->nframes, sc->fps, sc->nframes / sc->fps, sc->nj, every, GRID_CM,
+             sc->nframes, sc->fps, sc->nframes / sc->fps, sc->nj, every, sc->grid_cm,
              sc->sc ? "; actions from the sidecar" : "");
     text(cr, MARGIN, MARGIN + 34, ALIGN_LEFT, 12, C_FRAME, buf);
 
     /* one scale for every panel: the tallest pose fills the side view */
-    double scale = (SIDE_H - 24) / fmax(150, sc->top_cm + 10);
+    double scale = (SIDE_H - 24) / (sc->top_cm > 1 ? sc->top_cm * 1.08 : 200);
     draw_sheet(cr, sc, every, npanels, HEADER_H + MARGIN, scale);
     double py = HEADER_H + MARGIN + sheet_h + 40;
     double pw = (IMAGE_W - 2 * MARGIN - 2 * 60 - PLOT_GAP) / 2.0;

@@ -138,7 +138,7 @@ void mdiff_print_text(FILE *out, const mdiff_result *r)
     fprintf(out, "frames:    %d vs %d (%d compared)", r->frames_a, r->frames_b, r->frames_compared);
     fprintf(out, "%s\n", r->frames_a != r->frames_b ? "  DIFFERENT frame counts" : "");
     fprintf(out, "fps:       %g vs %g%s\n", r->fps_a, r->fps_b,
-            r->frames_differ && r->frames_a == r->frames_b ? "  DIFFERENT frame rates" : "");
+            fabs(r->fps_a - r->fps_b) > 1e-9 * fabs(r->fps_a) ? "  DIFFERENT frame rates" : "");
     fprintf(out, "tolerance: %g cm\n", r->tol_cm);
     fprintf(out, "max error: %.3f cm (%s, frame %d)\n", r->max_cm, r->joints[r->max_joint].name, r->max_frame);
     fprintf(out, "mean error: %.3f cm\n", r->mean_cm);

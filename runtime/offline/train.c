@@ -20,6 +20,7 @@
 
 #define NFEAT (3 * SEG_ROLE_COUNT) /* DTW features: body role joint positions, cm */
 #define WARP_STRICT_MIX 0.05
+#define TRAIN_MAX_SUBSTEPS 4 /* canonical frames per reference frame (decoded warp rates stay well above MODEL_WARP_MIN_RATE) */
 #define CURVE_SUBSET 64 /* clips the error curves and the spatial component search use */
 
 /* One segment of one clip, root-normalised. */
@@ -513,9 +514,13 @@ static int dtw_distance(const train_clip *a, const train_clip *b, double *out, d
 
 /* Fit error of a spline basis with c coefficients over `count` data sets: the
  * RMS over samples of the error vector's norm (with weighted frame parameters,
- * the RMS displacement of the skeleton's points in cm). */
+ * the RMS displacement of the skeleton's points in cm).  With `timing` the data
+ * are the log increments of warps (dims 1) and the error is that of the warps
+ * they add up to, in clip frames, each kept at its duration (keep_durations):
+ * DTW leaves the increments noisy, and how finely the canonical timeline is
+ * sampled changes that noise but not the timing it encodes. */
 static int fit_rms(int c, double t0, double t1, int nsamples, const double *const *data, int count, int dims,
-                   double *rms, diag_sink *d)
+                   int timing, double *rms, diag_sink *d)
 {
     bspline *b = bspline_create(c, t0, t1, d);
     if (!b) return -1;
@@ -530,7 +535,20 @@ static int fit_rms(int c, double t0, double t1, int nsamples, const double *cons
         rc = bspline_grid_fit(&grid, data[i], dims, coefs, d);
         if (rc) break;
         bspline_grid_eval(&grid, coefs, dims, rec);
-        for (size_t k = 0; k < (size_t)nsamples * dims; k++) sum += (rec[k] - data[i][k]) * (rec[k] - data[i][k]);
+        if (!timing) {
+            for (size_t k = 0; k < (size_t)nsamples * dims; k++) sum += (rec[k] - data[i][k]) * (rec[k] - data[i][k]);
+            continue;
+        }
+        double duration = 0, fitted = 0, w = 0, wf = 0;
+        for (int k = 0; k < nsamples; k++) {
+            duration += exp(data[i][k]);
+            fitted += exp(rec[k]);
+        }
+        for (int k = 0; k < nsamples; k++) {
+            w += exp(data[i][k]);
+            wf += exp(rec[k]) * duration / fitted;
+            sum += (wf - w) * (wf - w);
+        }
     }
     bspline_grid_free(&grid);
     free(coefs);
@@ -542,13 +560,13 @@ static int fit_rms(int c, double t0, double t1, int nsamples, const double *cons
 
 /* Smallest basis count in [4, cmax] with RMS <= tol (else cmax); records the curve if asked. */
 static int choose_basis(double t0, double t1, int nsamples, const double *const *data, int count, int dims,
-                        double tol, int *chosen, train_prim_report *curve, diag_sink *d)
+                        int timing, double tol, int *chosen, train_prim_report *curve, diag_sink *d)
 {
     int cmax = nsamples < 4 + TRAIN_MAX_CURVE - 1 ? nsamples : 4 + TRAIN_MAX_CURVE - 1;
     *chosen = cmax;
     for (int c = 4; c <= cmax; c++) {
         double rms;
-        if (fit_rms(c, t0, t1, nsamples, data, count, dims, &rms, d)) return -1;
+        if (fit_rms(c, t0, t1, nsamples, data, count, dims, timing, &rms, d)) return -1;
         if (curve) {
             curve->curve_coefs[curve->ncurve] = c;
             curve->curve_rms[curve->ncurve++] = rms;
@@ -658,7 +676,7 @@ static int keep_durations(group_data *gd, pca_model *tp, diag_sink *d)
 static int choose_reference(const group_data *gd, int *ref, diag_sink *d)
 {
     int nc = gd->n < TRAIN_REFERENCE_CANDIDATES ? gd->n : TRAIN_REFERENCE_CANDIDATES;
-    int cand[TRAIN_REFERENCE_CANDIDATES];
+    int cand[TRAIN_REFERENCE_CANDIDATES] = {0};
     for (int i = 0; i < nc; i++) cand[i] = (int)((long)i * gd->n / nc);
     double sum[TRAIN_REFERENCE_CANDIDATES] = {0};
     for (int a = 0; a < nc; a++)
@@ -676,17 +694,57 @@ static int choose_reference(const group_data *gd, int *ref, diag_sink *d)
 }
 
 /* DTW of every clip to the reference: warps, Z-transforms and aligned parameters. */
-static int align_clips(group_data *gd, const train_clip *ref, diag_sink *d)
+/* Rows of a (n x dims) at `steps` points per interval: (n - 1) steps + 1 rows. */
+static void upsample_rows(const double *a, int n, int dims, int steps, double *out)
 {
-    int N = gd->N, nd = gd->ndims;
-    for (int i = 0; i < gd->n; i++) {
+    for (int u = 0; u < (n - 1) * steps + 1; u++) interp_rows(a, n, dims, (double)u / steps, out + (size_t)u * dims);
+}
+
+/* Canonical frames per reference frame: two per frame of the longest clip.
+ * Sampling a clip more coarsely than its own frames drops the detail between
+ * them (the instants a foot lands and stops), and decoding samples the canonical
+ * curve between its frames again: on the default walks, reconstructed training
+ * steps slid 9 % more than the capture on the reference's frames, 6 % with one
+ * canonical frame per clip frame, 2.6 % with two.  At most TRAIN_MAX_SUBSTEPS. */
+static int canonical_substeps(const group_data *gd, const train_clip *ref)
+{
+    int longest = 0;
+    for (int i = 0; i < gd->n; i++)
+        if (gd->clips[i]->nframes > longest) longest = gd->clips[i]->nframes;
+    int steps = 2 * ((longest - 2) / (ref->nframes - 1) + 1); /* 2 ceil((longest - 1) / (nframes - 1)) */
+    return steps < TRAIN_MAX_SUBSTEPS ? steps : TRAIN_MAX_SUBSTEPS;
+}
+
+/* DTW of every clip to the reference on the canonical timeline (the reference at
+ * `steps` canonical frames per frame; clips at the same resolution, so that the
+ * path has sub-frame precision): warps, Z-transforms and aligned parameters. */
+static int align_clips(group_data *gd, const train_clip *ref, int steps, diag_sink *d)
+{
+    int N = gd->N, nd = gd->ndims, longest = 0;
+    for (int i = 0; i < gd->n; i++)
+        if (gd->clips[i]->nframes > longest) longest = gd->clips[i]->nframes;
+    double *rfeat = malloc((size_t)N * NFEAT * sizeof(double));
+    double *cfeat = malloc((size_t)((longest - 1) * steps + 1) * NFEAT * sizeof(double));
+    if (!rfeat || !cfeat) {
+        free(rfeat);
+        free(cfeat);
+        return diag_error(d, NULL, 0, 0, "out of memory");
+    }
+    upsample_rows(ref->feat, ref->nframes, NFEAT, steps, rfeat);
+    int rc = 0;
+    for (int i = 0; !rc && i < gd->n; i++) {
         const train_clip *c = gd->clips[i];
         double *w = gd->warp + (size_t)i * N;
         if (c == ref) {
-            for (int u = 0; u < N; u++) w[u] = u;
+            for (int u = 0; u < N; u++) w[u] = (double)u / steps;
         } else {
+            int nc = (c->nframes - 1) * steps + 1;
+            upsample_rows(c->feat, c->nframes, NFEAT, steps, cfeat);
             dtw_result r;
-            if (dtw_align(ref->feat, N, c->feat, c->nframes, NFEAT, NULL, &r, d)) return -1;
+            if (dtw_align(rfeat, N, cfeat, nc, NFEAT, NULL, &r, d)) {
+                rc = -1;
+                break;
+            }
             dtw_warp_function(&r, N, w);
             dtw_result_free(&r);
             dtw_warp_make_strict(w, N, WARP_STRICT_MIX);
@@ -695,14 +753,15 @@ static int align_clips(group_data *gd, const train_clip *ref, diag_sink *d)
             for (int u = 0; u < N; u++) w[u] = span > 0 ? (w[u] - a) * (c->nframes - 1) / span : u;
         }
         double *z = malloc((size_t)N * sizeof(double));
-        if (!z) return diag_error(d, NULL, 0, 0, "out of memory");
-        int rc = dtw_z_transform(w, N, z, d);
+        rc = z ? dtw_z_transform(w, N, z, d) : diag_error(d, NULL, 0, 0, "out of memory");
         if (!rc) memcpy(gd->z + (size_t)i * (N - 1), z + 1, (size_t)(N - 1) * sizeof(double));
         free(z);
-        if (rc) return -1;
         double *al = gd->aligned + (size_t)i * N * nd;
-        for (int u = 0; u < N; u++) interp_rows(c->params, c->nframes, nd, w[u], al + (size_t)u * nd);
+        for (int u = 0; !rc && u < N; u++) interp_rows(c->params, c->nframes, nd, w[u], al + (size_t)u * nd);
     }
+    free(rfeat);
+    free(cfeat);
+    if (rc) return -1;
     /* quaternions: normalised, and each joint's track (continuous in time since
      * the clip's parameters are) flipped as a whole when it lies mostly on the
      * other hemisphere than the reference's: flipping frame by frame would cut
@@ -865,6 +924,64 @@ static int choose_spatial_components(const trainer *t, group_data *gd, double fr
     return 0;
 }
 
+/* RMS timing error (clip frames) of the warps of (a subset of) the training clips
+ * decoded from their first k temporal components. */
+static int timing_error(const group_data *gd, int k, double *err, diag_sink *d)
+{
+    const pca_model *tp = &gd->tp;
+    int N = gd->N, nt = gd->ntcoefs, count = gd->n < CURVE_SUBSET ? gd->n : CURVE_SUBSET;
+    bspline *b = bspline_create(nt, 1, N - 1, d);
+    if (!b) return -1;
+    bspline_grid grid;
+    memset(&grid, 0, sizeof grid);
+    double *buf = malloc((size_t)(nt + N - 1) * sizeof(double));
+    int rc = buf ? bspline_grid_init_uniform(&grid, b, N - 1, d) : diag_error(d, NULL, 0, 0, "out of memory");
+    double sum = 0;
+    for (int s = 0; !rc && s < count; s++) {
+        int i = (int)((long)s * gd->n / count);
+        const double *x = gd->tcoef + (size_t)i * nt;
+        double *c = buf, *rec = buf + nt;
+        memcpy(c, tp->mean, (size_t)nt * sizeof(double));
+        for (int m = 0; m < k; m++) {
+            const double *v = tp->components + (size_t)m * nt;
+            double coord = 0;
+            for (int j = 0; j < nt; j++) coord += v[j] * (x[j] - tp->mean[j]);
+            for (int j = 0; j < nt; j++) c[j] += coord * v[j];
+        }
+        bspline_grid_eval(&grid, c, 1, rec);
+        const double *w = gd->warp + (size_t)i * N;
+        double t = 0;
+        for (int u = 1; u < N; u++) {
+            t += exp(rec[u - 1]);
+            sum += (t - w[u]) * (t - w[u]);
+        }
+    }
+    bspline_grid_free(&grid);
+    bspline_destroy(b);
+    free(buf);
+    *err = sqrt(sum / ((double)count * (N - 1)));
+    return rc;
+}
+
+/* Temporal components kept: at least the variance fraction, and more while the
+ * decoded warps of the training clips are off by more than tol_frames (RMS):
+ * the DTW steps dominate the variance of the log increments, and the 95 % they
+ * explain can miss the clips' durations (slow steps decoded fast slide more). */
+static int choose_temporal_components(group_data *gd, double fraction, double tol_frames, diag_sink *d)
+{
+    pca_model *tp = &gd->tp;
+    int keep = 1;
+    double kept = tp->variance[0];
+    while (keep < tp->ncomp && kept < fraction * tp->total_variance) kept += tp->variance[keep++];
+    for (;; keep++) {
+        double err;
+        if (timing_error(gd, keep, &err, d)) return -1;
+        if (err <= tol_frames || keep == tp->ncomp) break;
+    }
+    pca_truncate(tp, keep);
+    return 0;
+}
+
 static void set_labels(const group_data *gd, model_primitive *p)
 {
     p->nlabels = 0;
@@ -935,7 +1052,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     memset(&gd, 0, sizeof gd);
     gd.n = g->nclips > mf->max_samples ? mf->max_samples : g->nclips;
     gd.ndims = t->ndims;
-    gd.clips = malloc((size_t)gd.n * sizeof *gd.clips);
+    gd.clips = calloc((size_t)gd.n, sizeof *gd.clips);
     gd.rows = malloc((size_t)gd.n * sizeof *gd.rows);
     if (!gd.clips || !gd.rows) {
         group_data_free(&gd);
@@ -944,7 +1061,8 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     for (int i = 0; i < gd.n; i++) gd.clips[i] = &t->clips[g->clips[(int)((long)i * g->nclips / gd.n)]];
     int refi, rc = choose_reference(&gd, &refi, d);
     const train_clip *ref = rc ? NULL : gd.clips[refi];
-    int N = ref ? ref->nframes : 0, nd = gd.ndims;
+    int steps = ref ? canonical_substeps(&gd, ref) : 1;
+    int N = ref ? (ref->nframes - 1) * steps + 1 : 0, nd = gd.ndims;
     gd.N = N;
     if (!rc) {
         gd.warp = malloc((size_t)gd.n * N * sizeof(double));
@@ -952,7 +1070,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         gd.z = malloc((size_t)gd.n * (N - 1) * sizeof(double));
         if (!gd.warp || !gd.aligned || !gd.z) rc = diag_error(d, NULL, 0, 0, "out of memory");
     }
-    if (!rc) rc = align_clips(&gd, ref, d);
+    if (!rc) rc = align_clips(&gd, ref, steps, d);
     if (!rc) weigh_rows(t->weights, nd, gd.aligned, (size_t)gd.n * N, 0);
     /* basis counts from the error curves, on an evenly spread subset */
     int sub = gd.n < CURVE_SUBSET ? gd.n : CURVE_SUBSET;
@@ -960,11 +1078,11 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     if (!rc && !subrows) rc = diag_error(d, NULL, 0, 0, "out of memory");
     if (!rc) {
         for (int s = 0; s < sub; s++) subrows[s] = gd.aligned + (size_t)((long)s * gd.n / sub) * N * nd;
-        rc = choose_basis(0, N - 1, N, subrows, sub, nd, mf->spatial_tolerance_cm, &gd.ncoefs, rep, d);
+        rc = choose_basis(0, N - 1, N, subrows, sub, nd, 0, mf->spatial_tolerance_cm, &gd.ncoefs, rep, d);
     }
     if (!rc) {
         for (int s = 0; s < sub; s++) subrows[s] = gd.z + (size_t)((long)s * gd.n / sub) * (N - 1);
-        rc = choose_basis(1, N - 1, N - 1, subrows, sub, 1, mf->temporal_tolerance, &gd.ntcoefs, NULL, d);
+        rc = choose_basis(1, N - 1, N - 1, subrows, sub, 1, 1, mf->temporal_tolerance_frames, &gd.ntcoefs, NULL, d);
     }
     free(subrows);
     size_t nc = (size_t)gd.ncoefs * nd;
@@ -985,7 +1103,8 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     double recon = 0;
     if (!rc) rc = pca_fit(&gd.sp, gd.scoef, gd.n, (int)nc, 1.0, d);
     if (!rc) rc = choose_spatial_components(t, &gd, mf->variance, mf->recon_tolerance_cm, &recon, d);
-    if (!rc) rc = pca_fit(&gd.tp, gd.tcoef, gd.n, gd.ntcoefs, mf->variance, d);
+    if (!rc) rc = pca_fit(&gd.tp, gd.tcoef, gd.n, gd.ntcoefs, 1.0, d);
+    if (!rc) rc = choose_temporal_components(&gd, mf->variance, mf->recon_tolerance_frames, d);
     if (!rc) rc = keep_durations(&gd, &gd.tp, d);
     int dim = 0;
     double tscale = 1;

@@ -14,9 +14,13 @@
  * swing from the relaxed standing pose, which is meaningful whatever the
  * skeleton's rest pose (Bandai-Namco's is Maya-style, bones along local X).
  * Hinge joints (elbow, knee) give their flexion range as the absolute bend
- * between the parent and the child bone (0 = straight); the rig shifts it by
- * the bend of the reference pose.  Joints without a table entry get a generic
- * default range.
+ * between the parent and the child bone (0 = straight; positive towards the
+ * front, so elbows 0..150 and knees -150..0); their flex axis is the hinge of
+ * the reference bend plane (or, for a nearly straight reference limb, the axis
+ * swinging it the way it bends), and the rig shifts the range by the
+ * reference bend.  Joints without a table entry get a generic default range.
+ * The reference should be a relaxed stance: the first frame of a "normal"
+ * Bandai-Namco clip is one (the "active" styles start crouched).
  *
  * IK minimises, with Ceres Levenberg-Marquardt under those bounds (solver.h,
  * analytic Jacobians), the target errors in centimetres plus a regulariser

@@ -43,10 +43,11 @@
 #define MODEL_NAME_MAX 64
 #define MODEL_MAX_LABELS 8
 #define MODEL_FPS 30.0
-/* Bounds on the warp increments at decode (clip frames per canonical frame):
- * latent vectors far outside the training data could otherwise explode or
- * freeze time. */
-#define MODEL_WARP_MIN_RATE 0.2
+/* Bounds on the warp increments at decode (clip frames per canonical frame;
+ * training puts up to 4 canonical frames on a reference frame, so typical rates
+ * are 0.25 .. 1): latent vectors far outside the training data could otherwise
+ * explode or freeze time. */
+#define MODEL_WARP_MIN_RATE 0.05
 #define MODEL_WARP_MAX_RATE 5.0
 
 typedef enum { MODEL_PRIM_START, MODEL_PRIM_STANDARD, MODEL_PRIM_END } model_prim_type;

@@ -98,7 +98,7 @@ static int eval_ground(meval_report *r, const double *lowest)
     return 0;
 }
 
-/* acc[f * nj + j] for interior frames f = 1..n-2, stored at f - 1. */
+/* Accelerations by second differences; interior frame f is stored at f - 1 of the scratch arrays. */
 static int eval_acc(meval_report *r, const skeleton *s, const vec3 *pos)
 {
     int nj = s->njoints, n = r->nframes, na = n - 2;
@@ -106,12 +106,13 @@ static int eval_acc(meval_report *r, const skeleton *s, const vec3 *pos)
     double fps2 = r->fps * r->fps;
     double *acc = malloc((size_t)na * nj * sizeof *acc);
     double *col = malloc((size_t)na * sizeof *col);
-    double *frame_acc = malloc((size_t)na * sizeof *frame_acc);
+    r->frame_acc = calloc((size_t)n, sizeof *r->frame_acc);
     r->acc = calloc((size_t)nj, sizeof *r->acc);
-    if (!acc || !col || !frame_acc || !r->acc) {
-        free(acc), free(col), free(frame_acc);
+    if (!acc || !col || !r->frame_acc || !r->acc) {
+        free(acc), free(col);
         return -1;
     }
+    double *frame_acc = r->frame_acc + 1; /* interior frames 1 .. n-2 */
     r->njoints_acc = nj;
     for (int i = 0; i < na; i++) {
         const vec3 *p0 = pos + (size_t)i * nj, *p1 = p0 + nj, *p2 = p1 + nj;
@@ -138,14 +139,38 @@ static int eval_acc(meval_report *r, const skeleton *s, const vec3 *pos)
     memcpy(col, frame_acc, (size_t)na * sizeof *col);
     r->frame_acc_median = quantile(col, na, 0.5);
     for (int i = 0; i < na; i++) col[i] = fabs(frame_acc[i] - r->frame_acc_median);
-    double sigma = 1.4826 * quantile(col, na, 0.5);
-    r->spike_threshold = r->frame_acc_median + MEVAL_SPIKE_MADS * sigma;
+    r->frame_acc_sigma = fmax(1.4826 * quantile(col, na, 0.5), MEVAL_SPIKE_SIGMA_FLOOR);
+    r->spike_threshold = r->frame_acc_median + MEVAL_SPIKE_MADS * r->frame_acc_sigma;
     for (int i = 0; i < na; i++)
         if (frame_acc[i] > r->spike_threshold) {
             if (r->nspikes < MEVAL_MAX_SPIKES_LISTED) r->spikes[r->nspikes] = i + 1;
             r->nspikes++;
         }
-    free(acc), free(col), free(frame_acc);
+    free(acc), free(col);
+    return 0;
+}
+
+/* The joins between consecutive primitives, in frame order of the sidecar. */
+static int eval_seams(meval_report *r, const sidecar *sc)
+{
+    size_t total = 0;
+    for (size_t i = 0; i < sc->nactions; i++) total += sc->actions[i].nprims;
+    r->seams = calloc(total ? total : 1, sizeof *r->seams);
+    if (!r->seams) return -1;
+    r->max_seam_deviations = NAN;
+    int first = 1;
+    for (size_t i = 0; i < sc->nactions; i++)
+        for (size_t k = 0; k < sc->actions[i].nprims; k++, first = 0) {
+            int f = sc->actions[i].prims[k].first;
+            if (first || !r->njoints_acc || f < 0 || f >= r->nframes) continue;
+            meval_seam *sm = &r->seams[r->nseams++];
+            sm->frame = f;
+            for (int g = f - 1; g <= f + 1; g++)
+                if (g >= 0 && g < r->nframes) sm->acc_cm_s2 = fmax(sm->acc_cm_s2, r->frame_acc[g]);
+            sm->deviations = (sm->acc_cm_s2 - r->frame_acc_median) / r->frame_acc_sigma;
+            if (isnan(r->max_seam_deviations) || sm->deviations > r->max_seam_deviations)
+                r->max_seam_deviations = sm->deviations;
+        }
     return 0;
 }
 
@@ -189,6 +214,7 @@ static int eval_sidecar(meval_report *r, const char *file, const skeleton *s, co
             r->max_constraint_error_cm = fmax(r->max_constraint_error_cm, ec->error_cm);
         }
     }
+    if (eval_seams(r, sc)) return diag_error(d, file, 0, 0, "out of memory");
     return 0;
 }
 
@@ -196,6 +222,7 @@ int meval_run(const char *file, const skeleton *s, const motion *m, const sideca
               diag_sink *d)
 {
     memset(r, 0, sizeof *r);
+    r->max_seam_deviations = NAN;
     if (m->nframes <= 0) return diag_error(d, file, 0, 0, "motion has no frames");
     r->nframes = m->nframes;
     r->fps = m->fps;
@@ -281,6 +308,8 @@ int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char
 
 void meval_free(meval_report *r)
 {
+    free(r->seams);
+    free(r->frame_acc);
     free(r->limits);
     for (size_t i = 0; i < r->nactions; i++) free(r->actions[i].constraints);
     free(r->actions);
@@ -363,6 +392,14 @@ void meval_print_text(FILE *out, const meval_report *r)
         }
     }
     if (r->nactions) fprintf(out, "max constraint error: %.3f cm\n", r->max_constraint_error_cm);
+    if (r->nseams) {
+        fprintf(out, "seams (frame acceleration at primitive joins, deviations from the clip's median; spike at %g):",
+                MEVAL_SPIKE_MADS);
+        for (int i = 0; i < r->nseams; i++)
+            fprintf(out, "%s%d: %.0f cm/s^2 (%.1f)", i ? ", " : " ", r->seams[i].frame, r->seams[i].acc_cm_s2,
+                    r->seams[i].deviations);
+        fprintf(out, "\n");
+    }
 }
 
 /* ---------------------------------------------------------------- JSON */
@@ -460,6 +497,16 @@ void meval_print_json(FILE *out, const meval_report *r)
         fputs(a->src->nconstraints ? "\n    ]}" : "]}", out);
     }
     fputs(r->nactions ? "\n  ],\n" : "],\n", out);
-    json_num_member(out, "  ", "max_constraint_error_cm", r->nactions ? r->max_constraint_error_cm : NAN, 0);
+    json_num_member(out, "  ", "max_constraint_error_cm", r->nactions ? r->max_constraint_error_cm : NAN, 1);
+    fputs("  \"seams\": [", out);
+    for (int i = 0; i < r->nseams; i++) {
+        fprintf(out, "%s{\"frame\": %d, \"acc_cm_s2\": ", i ? ", " : "", r->seams[i].frame);
+        jout_number(out, r->seams[i].acc_cm_s2);
+        fputs(", \"deviations\": ", out);
+        jout_number(out, r->seams[i].deviations);
+        fputs("}", out);
+    }
+    fputs("],\n", out);
+    json_num_member(out, "  ", "max_seam_deviations", r->max_seam_deviations, 0);
     fputs("}\n", out);
 }

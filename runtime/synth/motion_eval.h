@@ -11,11 +11,16 @@
  *   - accelerations: per joint the magnitude of the second difference of its
  *     global position (cm/s^2), max and 99th percentile; a frame's acceleration
  *     is the largest over its joints, and a spike is a frame above
- *     median + MEVAL_SPIKE_MADS robust deviations (1.4826 MAD) of the clip's
- *     own frame accelerations — the seams of badly joined primitives;
+ *     median + MEVAL_SPIKE_MADS robust deviations (1.4826 MAD, at least
+ *     MEVAL_SPIKE_SIGMA_FLOOR so a uniform motion's rounding noise is no
+ *     spike) of the clip's own frame accelerations — the seams of badly
+ *     joined primitives (captured walks stay below 6 deviations);
  *   - joint limits (meval_limits): per joint the frames beyond ik.h's ranges;
- *   - with a sidecar: per action its frames and duration, and per constraint
- *     the error recomputed from the motion (the sidecar's own figure beside it).
+ *   - with a sidecar: per action its frames and duration, per constraint
+ *     the error recomputed from the motion (the sidecar's own figure beside
+ *     it), and per seam (the first frame of every primitive but the first)
+ *     the largest frame acceleration within one frame of it, in robust
+ *     deviations from the clip's median.
  * Feet and hands are found by joint names (runtime/core/body.h). */
 #ifndef MC_MOTION_EVAL_H
 #define MC_MOTION_EVAL_H
@@ -29,6 +34,7 @@
 
 #define MEVAL_PLANT_BAND_CM 1.0
 #define MEVAL_SPIKE_MADS 10.0
+#define MEVAL_SPIKE_SIGMA_FLOOR 10.0 /* cm/s^2 */
 #define MEVAL_MAX_FEET 4 /* foot and toes, per side */
 #define MEVAL_MAX_SPIKES_LISTED 32
 #define MEVAL_LIMIT_TOL_DEG 1.0
@@ -54,6 +60,12 @@ typedef struct {
     vec3 achieved;                 /* recomputed, cm */
     double error_cm;               /* recomputed, over the constrained components */
 } meval_constraint;
+
+typedef struct {
+    int frame;             /* first frame of the primitive after the join */
+    double acc_cm_s2;      /* largest frame acceleration over frame-1 .. frame+1 */
+    double deviations;     /* (acc - median) / sigma of the clip's frame accelerations */
+} meval_seam;
 
 typedef struct {
     const sidecar_action *src;
@@ -83,7 +95,8 @@ typedef struct {
     /* accelerations (need >= 3 frames, otherwise njoints_acc = 0) */
     int njoints_acc;
     meval_joint_acc *acc;
-    double frame_acc_median, frame_acc_max, spike_threshold;
+    double *frame_acc;        /* [nframes]: largest joint acceleration per frame, 0 at both ends; NULL below 3 frames */
+    double frame_acc_median, frame_acc_sigma, frame_acc_max, spike_threshold;
     int max_acc_frame;
     int nspikes;
     int spikes[MEVAL_MAX_SPIKES_LISTED]; /* the first spike frames */
@@ -91,6 +104,9 @@ typedef struct {
     size_t nactions;
     meval_action *actions;
     double max_constraint_error_cm;
+    int nseams;
+    meval_seam *seams;
+    double max_seam_deviations; /* NAN without seams */
     /* joint limits (meval_limits; has_limits = 0 without) */
     int has_limits;
     int nlimits;

@@ -2,8 +2,8 @@
 #include "runtime/synth/synth.h"
 
 #include <limits.h>
+#include <stdint.h>
 #include <math.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -19,12 +19,14 @@
 #define MAX_OPTIONS 16       /* graph successors tried per step */
 #define MAX_WINDOW 8
 #define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
+#define SYNTH_IK_ITERATIONS 20 /* per edited pose: reachable targets converge in a few */
+#define SCREEN_MARGIN 8.0    /* step options refined: initial cost (-log-likelihood units) within this of the best */
 
 void synth_options_default(synth_options *o)
 {
     o->seed = SYNTH_DEFAULT_SEED;
-    o->beam = 4;
-    o->samples = 8;
+    o->beam = 3;
+    o->samples = 4;
     o->window = 3;
     o->max_iterations = 50;
     o->ik = 1;
@@ -68,6 +70,7 @@ static double body_facing(const struct synth_ctx *c, const vec3 *gpos, const qua
 typedef struct {
     bspline *spatial, *temporal;
     double *lo, *hi; /* [dim] latent bounds */
+    double *node_ll, *sample_ll; /* GMM log density of the tree's points, NAN until needed */
 } prim_aux;
 
 /* The output under construction. */
@@ -678,7 +681,8 @@ static int res_keys(void *user, const double *const *params, double *r, double *
 }
 
 /* Half the sum of squared residuals of every term (the solver's cost). */
-static double problem_cost(const prim_problem *pp, const double *s)
+/* The objective with a known GMM log density of s (NAN: compute it). */
+static double problem_cost_ll(const prim_problem *pp, const double *s, double ll)
 {
     double r[3 * MAX_KEYS + 2], cost = 0;
     const double *pv[1] = {s};
@@ -695,7 +699,8 @@ static double problem_cost(const prim_problem *pp, const double *s)
         for (int i = 0; i < 3 * pp->nkeys; i++) cost += r[i] * r[i];
     }
     const gmm *g = &pp->c->m->prims[pp->prim].density;
-    cost += -2.0 * SYNTH_W_NATURAL * SYNTH_W_NATURAL * gmm_log_density(g, s, pp->c->gmm_scratch);
+    if (isnan(ll)) ll = gmm_log_density(g, s, pp->c->gmm_scratch);
+    cost += -2.0 * SYNTH_W_NATURAL * SYNTH_W_NATURAL * ll;
     if (pp->has_seam) {
         double rs[MAX_LATENT];
         res_seam_compressed((void *)pp, pv, rs, NULL);
@@ -705,15 +710,28 @@ static double problem_cost(const prim_problem *pp, const double *s)
     return 0.5 * cost;
 }
 
+static double problem_cost(const prim_problem *pp, const double *s) { return problem_cost_ll(pp, s, NAN); }
+
+/* The search's cost.  Tree points (node means, samples) are fixed, so their GMM
+ * log densities are computed once per primitive and kept (the search visits the
+ * same nodes step after step); x is recognised by its address in the tree. */
 static double tree_cost(const double *x, int dim, void *user)
 {
-    (void)dim;
-    return problem_cost(user, x);
+    const prim_problem *pp = user;
+    prim_aux *ax = &pp->c->aux[pp->prim];
+    const cluster_tree *t = &pp->c->m->prims[pp->prim].tree;
+    uintptr_t a = (uintptr_t)x, m0 = (uintptr_t)t->means, s0 = (uintptr_t)t->samples;
+    size_t row = (size_t)dim * sizeof *x;
+    double *slot = NULL;
+    if (a >= m0 && a < m0 + (size_t)t->nnodes * row) slot = &ax->node_ll[(a - m0) / row];
+    else if (a >= s0 && a < s0 + (size_t)t->nsamples * row) slot = &ax->sample_ll[(a - s0) / row];
+    if (slot && isnan(*slot)) *slot = gmm_log_density(&pp->c->m->prims[pp->prim].density, x, pp->c->gmm_scratch);
+    return problem_cost_ll(pp, x, slot ? *slot : NAN);
 }
 
-/* Initial guess (tree beam search and seeded GMM samples), then bounded LM.
- * x receives the optimum; *cost its objective. */
-static int problem_solve(prim_problem *pp, double *x, double *cost)
+/* Initial guess: the cheapest of the heaviest GMM mean, a cluster-tree beam
+ * search and seeded GMM samples, clamped into the latent box; *cost its objective. */
+static int problem_guess(prim_problem *pp, double *x, double *cost)
 {
     synth_ctx *c = pp->c;
     const model_primitive *p = &c->m->prims[pp->prim];
@@ -758,8 +776,22 @@ static int problem_solve(prim_problem *pp, double *x, double *cost)
     }
     free(cand);
     free(scr);
+    free(y);
     const prim_aux *ax = &c->aux[pp->prim];
     for (int i = 0; i < dim; i++) x[i] = x[i] < ax->lo[i] ? ax->lo[i] : x[i] > ax->hi[i] ? ax->hi[i] : x[i];
+    *cost = problem_cost(pp, x);
+    return 0;
+}
+
+/* Levenberg–Marquardt from the guess in x (bounded); x and *cost receive the optimum. */
+static int problem_refine(prim_problem *pp, double *x, double *cost)
+{
+    synth_ctx *c = pp->c;
+    const model_primitive *p = &c->m->prims[pp->prim];
+    const prim_aux *ax = &c->aux[pp->prim];
+    int dim = pp->dim;
+    double *y = malloc((size_t)dim * sizeof *y);
+    if (!y) return diag_error(c->d, NULL, 0, 0, "out of memory");
     problem_set_natural(pp, x);
     memcpy(y, x, (size_t)dim * sizeof *x);
 
@@ -799,9 +831,7 @@ static int problem_solve(prim_problem *pp, double *x, double *cost)
         so.parameter_tolerance = 1e-7;
         so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small, well-conditioned (the GMM term) */
         solver_result res;
-        int src = solver_solve(sp, &so, &res);
-        if (getenv("SYNTH_DEBUG")) fprintf(stderr, "%s: %d iterations, cost %.3g -> %.3g, %s\n", p->name, res.iterations, res.initial_cost, res.final_cost, res.message);
-        if (src) {
+        if (solver_solve(sp, &so, &res)) {
             memcpy(x, y, (size_t)dim * sizeof *x);
             c->st.solver_failures++;
         }
@@ -812,6 +842,11 @@ static int problem_solve(prim_problem *pp, double *x, double *cost)
     if (rc) return diag_error(c->d, NULL, 0, 0, "could not set up the optimisation of %s", p->name);
     *cost = problem_cost(pp, x);
     return 0;
+}
+
+static int problem_solve(prim_problem *pp, double *x, double *cost)
+{
+    return problem_guess(pp, x, cost) || problem_refine(pp, x, cost) ? -1 : 0;
 }
 
 /* ================================================================ assembly */
@@ -1112,7 +1147,7 @@ static void plan_step_free(plan_step *s)
     free(s->x);
 }
 
-/* Sets up and solves one step option from a state. */
+/* Sets up one step option from a state, with its initial guess (problem_refine finishes it). */
 static int solve_step(synth_ctx *c, int prim, vec3 anchor, double heading, const seam_state *seam, double tx,
                       double tz, double tface, double sigma, plan_step *out, double *cost)
 {
@@ -1134,7 +1169,7 @@ static int solve_step(synth_ctx *c, int prim, vec3 anchor, double heading, const
         out->pp.sigma_face = sigma;
     }
     out->pp.seam = seam;
-    if (problem_solve(&out->pp, out->x, cost)) {
+    if (problem_guess(&out->pp, out->x, cost)) {
         plan_step_free(out);
         return -1;
     }
@@ -1312,8 +1347,13 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
             end_now |= p->type == MODEL_PRIM_END && remaining <= fabs(p->stats.median_step_cm) + 0.5 * min_step;
         }
         double t_step = now_s();
-        /* first pass: end steps when the end is near, else the others; second pass: anything */
-        for (int pass = 0; pass < 2 && !have && !rc; pass++)
+        /* every option gets an initial guess; Levenberg–Marquardt refines those whose
+         * guess is within SCREEN_MARGIN of the best, and the cheapest refined one is kept.
+         * First pass: end steps when the end is near, else the others; second: anything. */
+        plan_step cands[MAX_OPTIONS];
+        double costs[MAX_OPTIONS];
+        int ncand = 0;
+        for (int pass = 0; pass < 2 && ncand == 0 && !rc; pass++)
             for (int i = 0; i < opt.n && !rc; i++) {
                 const model_primitive *p = &c->m->prims[opt.idx[i]];
                 double step = fabs(p->stats.median_step_cm);
@@ -1331,24 +1371,32 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
                     tx = q.x, tz = q.z;
                     if (!isfinite(tface)) tface = heading;
                 }
-                plan_step cand;
-                double cost;
                 const seam_state *ss = (nsteps > 0 || c->out.n > 0) ? &seams[nsteps] : NULL;
                 if (solve_step(c, opt.idx[i], pos, heading, ss, tx, tz, tface,
-                               final ? SYNTH_SIGMA_END_CM : SYNTH_SIGMA_STEP_CM, &cand, &cost)) {
+                               final ? SYNTH_SIGMA_END_CM : SYNTH_SIGMA_STEP_CM, &cands[ncand], &costs[ncand])) {
                     rc = -1;
                     break;
                 }
-                cand.final = final;
-                if (!have || cost < best_cost) {
-                    if (have) plan_step_free(&best);
-                    best = cand;
-                    best_cost = cost;
-                    have = 1;
-                } else {
-                    plan_step_free(&cand);
-                }
+                cands[ncand++].final = final;
             }
+        double least = HUGE_VAL;
+        for (int i = 0; i < ncand; i++)
+            if (costs[i] < least) least = costs[i];
+        for (int i = 0; i < ncand; i++) {
+            int keep = 0;
+            if (!rc && costs[i] <= least + SCREEN_MARGIN) {
+                rc = problem_refine(&cands[i].pp, cands[i].x, &costs[i]);
+                keep = !rc && (!have || costs[i] < best_cost);
+            }
+            if (keep) {
+                if (have) plan_step_free(&best);
+                best = cands[i];
+                best_cost = costs[i];
+                have = 1;
+            } else {
+                plan_step_free(&cands[i]);
+            }
+        }
         if (rc || !have) break;
         step_time[nsteps] = now_s() - t_step;
         steps[nsteps] = best;
@@ -1445,6 +1493,7 @@ static int edit_keys(synth_ctx *c, const placed_key *keys, int nkeys)
     motion view = {c->out.n, c->nj, c->m->fps, c->out.trans, c->out.rot};
     ik_options io;
     ik_options_default(&io);
+    io.max_iterations = SYNTH_IK_ITERATIONS;
     ik_report rep;
     return ik_edit_clip(&c->rig, &view, cons, n, SYNTH_SEAM_BLEND_FRAMES, &io, &rep, c->d);
 }
@@ -1545,6 +1594,7 @@ static int ensure_pose(synth_ctx *c)
     if (append_prim(c, prim, p->density.means, &first, labels)) return -1;
     c->out.n = 1; /* keep the first frame only: a pose, not the primitive */
     c->st.nprims--;
+    c->nplaced--;
     c->heading = h;
     c->pos = pos;
     return 0;
@@ -1637,6 +1687,18 @@ static int check_keyframes(const motion_model *m, const ir_plan *plan, const ir_
             snprintf(msg, sizeof msg, "the model's primitives for %s have no label \"%s\"", ir_action_name(a->kind),
                      con->key.label);
             rc = act_error(plan, a, con->key.label_loc, d, msg);
+        } else {
+            /* parts of a keyframe the runtime does not enforce yet: say so instead of dropping them silently */
+            const ir_keyframe *k = &con->key;
+            const char *part = k->has_time ? "time_s" : k->has_direction ? "direction" : k->has_approach ? "approach" : NULL;
+            ir_loc at = k->has_time ? k->time_loc : k->has_direction ? k->direction_loc : k->approach_loc;
+            if (part) {
+                ir_loc l = at.line ? at : a->loc;
+                diag_add(d, DIAG_WARNING, plan->name, l.line, l.col,
+                         "keyframe %s is not enforced yet (the label keeps the primitive's timing and the joint "
+                         "only its position%s)",
+                         part, k->has_orientation ? " and orientation" : "");
+            }
         }
     }
     for (size_t i = 0; i < a->nevents; i++)
@@ -1701,6 +1763,8 @@ static void ctx_free(synth_ctx *c)
             bspline_destroy(c->aux[i].temporal);
             free(c->aux[i].lo);
             free(c->aux[i].hi);
+            free(c->aux[i].node_ll);
+            free(c->aux[i].sample_ll);
         }
     free(c->aux);
     model_decoder_destroy(c->dec);
@@ -1745,10 +1809,14 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
         }
         ax->lo = xcalloc((size_t)dim, sizeof(double), &ok);
         ax->hi = xcalloc((size_t)dim, sizeof(double), &ok);
+        ax->node_ll = xcalloc((size_t)p->tree.nnodes, sizeof(double), &ok);
+        ax->sample_ll = xcalloc((size_t)p->tree.nsamples, sizeof(double), &ok);
         if (!ax->spatial || !ax->temporal || !ok) {
             ok = 0;
             break;
         }
+        for (int k = 0; k < p->tree.nnodes; k++) ax->node_ll[k] = NAN;
+        for (int k = 0; k < p->tree.nsamples; k++) ax->sample_ll[k] = NAN;
         /* the latent box: every component's mean +- SYNTH_LATENT_BOUND_SD standard deviations */
         const gmm *g = &p->density;
         for (int k = 0; k < dim; k++) {
@@ -1871,6 +1939,13 @@ static int measure_constraints(synth_ctx *c, sidecar *sc, const ir_plan *plan)
                     e2 += e * e;
                 }
             scn->error_cm = sqrt(e2);
+            if (con->kind == IR_KEYFRAME && scn->error_cm > SYNTH_KEY_WARN_CM) {
+                ir_loc l = con->loc.line ? con->loc : a->loc;
+                diag_add(c->d, DIAG_WARNING, plan->name, l.line, l.col,
+                         "%s misses its %s target by %.1f cm: outside what the model's %s primitives and IK editing "
+                         "reach from where the worker stands",
+                         scn->joint, scn->label, scn->error_cm, ir_action_name(a->kind));
+            }
             if (con->kind == IR_TRAJECTORY && con->traj.has_end_facing) {
                 scn->has_facing = 1;
                 scn->target_facing_deg = con->traj.end_facing_deg;

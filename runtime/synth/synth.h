@@ -14,18 +14,25 @@
  * at an end primitive when the action is complete.
  *   - Trajectory actions (walk, carry): the hips' floor path is cut into steps
  *     of the model's median step length; for each step every successor the
- *     graph offers (standard step, turn step, sidestep, end step) is optimised
- *     against the step constraint — the hips' floor point and facing at the
- *     step's end: the point a median step further along the path and the
- *     path's direction there (the end facing at the path's end) — and the
- *     cheapest is kept.  The last T = synth_options.window steps are then
- *     optimised together with the path's end point and end facing.
+ *     graph offers (standard step, turn step, sidestep, end step — end steps
+ *     once the rest of the path fits one) gets an initial guess against the
+ *     step constraint — the hips' floor point and facing at the step's end:
+ *     the point a median step further along the path and the path's direction
+ *     there (the path's end and end facing for the last step) — the options
+ *     whose guess is within 8 (-ln p units) of the best are refined by LM and
+ *     the cheapest is kept.  The last T = synth_options.window steps are then
+ *     optimised together (chained positions and facings, analytic Jacobian,
+ *     naturalness per step; the seams inside the window are left to the
+ *     blending) with the path's end point and end facing.
  *   - Keyframe actions (pick, place): the reach/retrieve primitives are placed
  *     where the worker stands; the primitive carrying a keyframe's label is
- *     optimised so that the joint meets the target at that label, then IK
- *     editing (ik.h, with joint limits) removes what the model cannot reach,
- *     blended in and out smoothly.  Attach/detach events get the frames of
- *     their labels.
+ *     optimised so that the joint meets the target at that label (the label's
+ *     canonical time, so the warp does not matter); after the last action and
+ *     the foot locking, IK editing (ik.h, with joint limits) removes what the
+ *     model could not reach, blended in and out smoothly.  Attach/detach
+ *     events get the frames of their labels.  Keyframe time_s, direction and
+ *     approach are not enforced yet (a warning says so); targets still missed
+ *     by more than SYNTH_KEY_WARN_CM after IK are warnings too.
  *   - wait holds the last pose (a composed primitive "hold").
  *   Other actions (insert, screw, transfer, look_at, turn, sidestep) and
  *   actions whose primitives the model lacks are refused by synth_check with
@@ -56,8 +63,11 @@
  * range (component means +- SYNTH_LATENT_BOUND_SD standard deviations).
  * Jacobians are analytic where the map is linear in s (the hips' floor
  * displacement of a step, the seam rotations and the naturalness term: the
- * back projection is linear in the spatial latent for a fixed warp) and
- * numeric elsewhere (facing, forward kinematics of keyframe joints).
+ * back projection is linear in the spatial latent for a fixed warp); the seam
+ * term, affine in s, reaches the solver compressed to nspatial residuals
+ * (Cholesky factor of its normal matrix, same minimiser).  The facing's
+ * gradient is the linear map times a numeric derivative over the few frame
+ * parameters it depends on; keyframe joints use numeric differentiation.
  *
  * Facing is the body's (hips' and shoulders' left-right axis turned forward,
  * as training normalised it, so a primitive's first frame faces +Z in its own
@@ -69,8 +79,9 @@
  * mismatch is removed by an offset that decays smoothly over
  * SYNTH_SEAM_BLEND_FRAMES (position and velocity continuous at the join).
  *
- * Feet: footlock.h pins the planted foot where the primitives' foot contact
- * labels say it is down.  Output at the model's frame rate.  Deterministic:
+ * Feet: after the last action footlock.h pins each foot where the
+ * primitives' contact/liftoff labels say it is down (height and speed
+ * detection on primitives without foot labels).  Output at the model's frame rate.  Deterministic:
  * the same plan, model and seed give the same motion and sidecar. */
 #ifndef MC_SYNTH_H
 #define MC_SYNTH_H
@@ -93,6 +104,8 @@
 #define SYNTH_SIGMA_SEAM_VEL_CM 1.0
 #define SYNTH_LATENT_BOUND_SD 3.0
 #define SYNTH_SEAM_BLEND_FRAMES 10
+/* keyframes missed by more than this after IK editing are reported as warnings */
+#define SYNTH_KEY_WARN_CM 2.0
 
 typedef struct {
     uint64_t seed;      /* SYNTH_DEFAULT_SEED */

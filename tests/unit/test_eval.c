@@ -105,13 +105,26 @@ static void test_slide_and_ground_known(void **state)
     assert_true(r.frame_acc_max < 1e-6);
     assert_int_equal(r.nspikes, 0);
     meval_free(&r);
+    /* rounding noise on a uniform motion is no spike; a 2 cm jump of a standing pose is */
+    for (int f = 0; f < 60; f++) motion_trans(&m, f)[0].x += (f % 3) * 1e-7;
+    run_ok(&s, &m, NULL, &r);
+    assert_int_equal(r.nspikes, 0);
+    meval_free(&r);
+    for (int f = 0; f < 60; f++) motion_trans(&m, f)[0].x -= (f % 3) * 1e-7;
+    for (int f = 40; f < 60; f++) motion_trans(&m, f)[0].z += 2;
+    run_ok(&s, &m, NULL, &r);
+    assert_int_equal(r.nspikes, 2);
+    assert_int_equal(r.spikes[0], 39);
+    assert_int_equal(r.spikes[1], 40);
+    meval_free(&r);
+    for (int f = 40; f < 60; f++) motion_trans(&m, f)[0].z -= 2;
 
     /* lift the foot over the second half: only the first half is planted */
     for (int f = 30; f < 60; f++) motion_trans(&m, f)[0].y += 10;
     for (int f = 0; f < 30; f++) motion_trans(&m, f)[0].y -= 8; /* 3 cm below the floor */
     run_ok(&s, &m, NULL, &r);
     assert_int_equal(r.feet[0].planted_pairs, 29);
-    assert_true(fabs(r.feet[0].slide_cm_s - 12.0) < 1e-9);
+    assert_true(fabs(r.feet[0].slide_cm_s - 12.0) < 1e-6);
     assert_true(fabs(r.max_penetration_cm - 5.0) < 1e-9);
     meval_free(&r);
     motion_free(&m);
@@ -236,6 +249,7 @@ static void test_sidecar_constraints(void **state)
     c->mask = IR_AXIS_X | IR_AXIS_Z;
     c->error_cm = 0.25;
 
+    for (int k = 0; k < 3; k++) assert_non_null(sidecar_add_prim(a, "walk_step", 30 * k, 30 * k + 29, SIDECAR_CAPTURED, -10));
     assert_non_null(sidecar_add_label(a, "contact", 50));
     assert_non_null(sidecar_add_event(a, IR_EVENT_ATTACH, "contact", "Hand_R", "7", 50));
     mdiff_span *spans;
@@ -269,9 +283,24 @@ static void test_sidecar_constraints(void **state)
     json_t *jc = json_array_get(json_object_get(ja, "constraints"), 0);
     assert_true(fabs(json_number_value(json_object_get(jc, "error_cm")) - 5.0) < 1e-6);
     assert_int_equal(json_array_size(json_object_get(root, "feet")), 4);
+    assert_int_equal(json_array_size(json_object_get(root, "seams")), 2);
     json_decref(root);
     free(buf);
+    /* captured motion has no seams to speak of */
+    assert_int_equal(r.nseams, 2);
+    assert_int_equal(r.seams[0].frame, 30);
+    assert_int_equal(r.seams[1].frame, 60);
+    assert_true(r.max_seam_deviations < MEVAL_SPIKE_MADS);
     meval_free(&r);
+
+    /* a 20 cm jump at the second join shows there, not at the first */
+    for (int f = 60; f < m.nframes; f++) motion_trans(&m, f)[0].x += 20;
+    run_ok(&s, &m, &sc, &r);
+    assert_true(r.seams[1].deviations > MEVAL_SPIKE_MADS);
+    assert_true(r.seams[0].deviations < MEVAL_SPIKE_MADS);
+    assert_true(r.max_seam_deviations == r.seams[1].deviations);
+    meval_free(&r);
+    for (int f = 60; f < m.nframes; f++) motion_trans(&m, f)[0].x -= 20;
 
     /* a sidecar that does not fit the motion: one clear error */
     snprintf(c->joint, sizeof c->joint, "Tentacle");

@@ -273,10 +273,11 @@ static void test_rejects_bad_targets(void **state)
     unload(&fx);
 }
 
+/* CPU time of this thread: less disturbed by other load than wall time. */
 static double now_s(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
@@ -310,7 +311,7 @@ static void test_speed_per_frame(void **state)
     printf("ik: %d frames, %.3f ms per frame, %.1f iterations per frame, worst error %.4f cm\n", frames,
            per_frame_ms, (double)iterations / frames, worst);
     assert_true(worst < 1.0);
-    assert_true(per_frame_ms < 20.0); /* generous for sanitizer builds; the optimised figure is printed */
+    assert_true(per_frame_ms < 20.0); /* generous for sanitizer builds; bench_ik gives the optimised figure */
     free(pose);
     unload(&fx);
 }

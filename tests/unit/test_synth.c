@@ -11,6 +11,7 @@
 #include "runtime/core/bvh.h"
 #include "runtime/offline/train.h"
 #include "runtime/synth/model_store.h"
+#include "runtime/synth/motion_eval.h"
 #include "runtime/synth/sidecar.h"
 #include "runtime/synth/synth.h"
 #include "tests/support/testutil.h"
@@ -33,7 +34,7 @@ static int setup(void **state)
     snprintf(text, sizeof text,
              "data_root %s\n"
              "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
-             "max_samples 60\nmin_samples 3\ngmm_kmax 2\nseed 3\nspatial_tolerance 0.004\n"
+             "max_samples 60\nmin_samples 3\ngmm_kmax 2\nseed 3\n"
              "action walk walk\n"
              "action pick reach\n"
              "source walks\n"
@@ -286,8 +287,20 @@ static double frame_acc(const vec3 *g, int nj, int f)
 static void test_seams_show_no_acceleration_spike(void **state)
 {
     (void)state;
+    /* a walk that ends mid-stride (the small model has no end steps) joined to a standing reach:
+     * the hardest seam this model has */
+    vec3 t = envelope_target(vec3_make(20, 0, 300));
+    char json[2048];
+    snprintf(json, sizeof json,
+             "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+             " \"start\": {\"position\": [10, 0, -20], \"facing_deg\": 0},\n"
+             " \"actions\": [{\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
+             "     \"points\": [[10, null, -20], [10, null, 100], [14, null, 200], [20, null, 300]]}]},\n"
+             "  {\"action\": \"pick\", \"hand\": \"right\", \"constraints\": [{\"type\": \"keyframe\",\n"
+             "     \"joint\": \"Hand_R\", \"label\": \"contact\", \"position\": [%.3f, %.3f, %.3f]}]}]}\n",
+             t.x, t.y, t.z);
     ir_plan p;
-    parse_plan(walk_json, &p);
+    parse_plan(json, &p);
     motion mo;
     sidecar sc;
     run_plan(&p, 1, &mo, &sc);
@@ -295,12 +308,13 @@ static void test_seams_show_no_acceleration_spike(void **state)
     vec3 *g = malloc((size_t)mo.nframes * nj * sizeof *g);
     assert_non_null(g);
     fk_range(&model.skel, &mo, 0, mo.nframes, g);
-    const sidecar_action *a = &sc.actions[0];
     /* the data's own: interior frames of the primitives, away from every seam */
     double interior = 0, seam = 0;
     for (int f = 1; f + 1 < mo.nframes; f++) {
         int near = 0;
-        for (size_t i = 1; i < a->nprims; i++) near |= abs(f - a->prims[i].first) <= 2;
+        for (size_t a = 0; a < sc.nactions; a++)
+            for (size_t i = 0; i < sc.actions[a].nprims; i++)
+                near |= (a > 0 || i > 0) && abs(f - sc.actions[a].prims[i].first) <= 2;
         double acc = frame_acc(g, nj, f);
         if (near && acc > seam) seam = acc;
         if (!near && acc > interior) interior = acc;
@@ -309,6 +323,32 @@ static void test_seams_show_no_acceleration_spike(void **state)
     assert_true(seam > 0 && interior > 0);
     assert_true(seam <= 1.25 * interior);
     free(g);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
+/* Planted-foot slide (motion_eval.h's measure) no worse than the capture's own. */
+static void test_planted_feet_slide_no_more_than_capture(void **state)
+{
+    (void)state;
+    ir_plan p;
+    parse_plan(walk_json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    meval_report synth_r, cap_r;
+    assert_int_equal(meval_run("synth", &model.skel, &mo, NULL, &synth_r, NULL), 0);
+    skeleton cs;
+    motion cm;
+    assert_int_equal(bvh_read_file(test_mocap_path(BANDAI "dataset-2_walk_normal_002.bvh"), &cs, &cm, NULL), 0);
+    assert_int_equal(meval_run("capture", &cs, &cm, NULL, &cap_r, NULL), 0);
+    printf("planted-foot slide: synthesised %.2f cm/s, capture %.2f cm/s\n", synth_r.slide_cm_s, cap_r.slide_cm_s);
+    assert_true(synth_r.slide_cm_s <= cap_r.slide_cm_s);
+    meval_free(&synth_r);
+    meval_free(&cap_r);
+    motion_free(&cm);
+    skel_free(&cs);
     motion_free(&mo);
     sidecar_free(&sc);
     ir_free(&p);
@@ -392,6 +432,7 @@ int main(void)
         cmocka_unit_test(test_same_seed_same_bytes),
         cmocka_unit_test(test_sidecar_round_trip),
         cmocka_unit_test(test_seams_show_no_acceleration_spike),
+        cmocka_unit_test(test_planted_feet_slide_no_more_than_capture),
         cmocka_unit_test(test_bad_plans_are_refused),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
