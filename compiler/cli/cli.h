@@ -21,6 +21,30 @@ int cli_report(const diag_sink *sink);
 /* True when argv has -h or --help. */
 int cli_wants_help(int argc, char **argv);
 
+/* Declarative command-line options.  A value option takes the next argument or
+ * its "--name=value" form; numbers are range-checked. */
+typedef enum {
+    CLI_FLAG,   /* int *: set to 1 */
+    CLI_STRING, /* const char **: the argument */
+    CLI_INT,    /* long *: decimal integer in [min, max] */
+    CLI_NUMBER, /* double *: finite number in [min, max] */
+} cli_option_kind;
+
+typedef struct {
+    const char *name; /* "-o", "--fps" */
+    cli_option_kind kind;
+    void *value;
+    double min, max;  /* CLI_INT and CLI_NUMBER only */
+} cli_option;
+
+/* Parses argv[1..] (argv[0] is the command) against options, collecting at most
+ * max_positional other arguments into positional[] and their count into
+ * *npositional.  -h/--help prints usage to stdout and returns -1 with *status
+ * CLI_OK; a bad argument prints the usage error and returns -1 with *status
+ * CLI_USAGE.  0 when the caller should go on. */
+int cli_parse_args(int argc, char **argv, const char *usage, const cli_option *options, int noptions,
+                   const char **positional, int max_positional, int *npositional, int *status);
+
 /* Prints "motionc CMD: message" and the usage text to stderr; returns CLI_USAGE. */
 int cli_usage_error(const char *usage, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 

@@ -1,4 +1,5 @@
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,6 +20,96 @@ int cli_wants_help(int argc, char **argv)
 {
     for (int i = 1; i < argc; i++)
         if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) return 1;
+    return 0;
+}
+
+static const cli_option *find_option(const cli_option *options, int n, const char *arg, const char **inline_value)
+{
+    *inline_value = NULL;
+    for (int k = 0; k < n; k++) {
+        size_t len = strlen(options[k].name);
+        if (strncmp(arg, options[k].name, len) != 0) continue;
+        if (arg[len] == 0) return &options[k];
+        if (arg[len] == '=' && options[k].kind != CLI_FLAG) {
+            *inline_value = arg + len + 1;
+            return &options[k];
+        }
+    }
+    return NULL;
+}
+
+static int set_option_value(const cli_option *o, const char *text)
+{
+    char *end;
+    switch (o->kind) {
+    case CLI_STRING:
+        *(const char **)o->value = text;
+        return 0;
+    case CLI_INT: {
+        errno = 0;
+        long v = strtol(text, &end, 10);
+        if (end == text || *end || errno || v < o->min || v > o->max) return -1;
+        *(long *)o->value = v;
+        return 0;
+    }
+    case CLI_NUMBER: {
+        double v = strtod(text, &end);
+        if (end == text || *end || !isfinite(v) || v < o->min || v > o->max) return -1;
+        *(double *)o->value = v;
+        return 0;
+    }
+    case CLI_FLAG:
+        break;
+    }
+    return -1;
+}
+
+int cli_parse_args(int argc, char **argv, const char *usage, const cli_option *options, int noptions,
+                   const char **positional, int max_positional, int *npositional, int *status)
+{
+    *npositional = 0;
+    *status = CLI_OK;
+    if (cli_wants_help(argc, argv)) {
+        fputs(usage, stdout);
+        return -1;
+    }
+    *status = CLI_USAGE;
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i], *value;
+        const cli_option *o = arg[0] == '-' && arg[1] ? find_option(options, noptions, arg, &value) : NULL;
+        if (!o && arg[0] == '-' && arg[1]) {
+            cli_usage_error(usage, "unknown option '%s'", arg);
+            return -1;
+        }
+        if (!o) {
+            if (*npositional == max_positional) {
+                cli_usage_error(usage, "unexpected argument '%s'", arg);
+                return -1;
+            }
+            positional[(*npositional)++] = arg;
+            continue;
+        }
+        if (o->kind == CLI_FLAG) {
+            *(int *)o->value = 1;
+            continue;
+        }
+        if (!value) {
+            if (i + 1 == argc) {
+                cli_usage_error(usage, "%s needs a value", o->name);
+                return -1;
+            }
+            value = argv[++i];
+        }
+        if (set_option_value(o, value)) {
+            if (o->kind == CLI_STRING)
+                cli_usage_error(usage, "bad value '%s' for %s", value, o->name);
+            else
+                cli_usage_error(usage, "bad value '%s' for %s (a number from %g to %g)", value, o->name, o->min,
+                                o->max);
+            return -1;
+        }
+    }
+    *status = CLI_OK;
     return 0;
 }
 

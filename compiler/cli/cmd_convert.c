@@ -20,15 +20,6 @@ static const char usage[] =
     "                     target's reference pose (best a standing frame)\n"
     "  --map FILE         joint map for --retarget: lines 'SOURCE TARGET', '#' comments\n";
 
-static int parse_fps(const char *text, double *out)
-{
-    char *end;
-    double v = strtod(text, &end);
-    if (*end || !(v > 0 && v <= 10000)) return -1;
-    *out = v;
-    return 0;
-}
-
 /* Replaces *m by its retargeting onto the skeleton of target_path, whose first
  * frame is the target's reference pose (so the output's local rotations are
  * those of native motions of that skeleton). */
@@ -61,28 +52,19 @@ static int retarget_onto(const char *target_path, const char *map_path, skeleton
 
 int cmd_convert(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *in = NULL, *out = NULL, *asf = NULL, *target = NULL, *map = NULL;
+    const char *in, *out = NULL, *asf = NULL, *target = NULL, *map = NULL;
     double in_fps = 0, fps = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int has_value = i + 1 < argc;
-        if (strcmp(a, "-o") == 0 && has_value) out = argv[++i];
-        else if (strcmp(a, "--asf") == 0 && has_value) asf = argv[++i];
-        else if (strcmp(a, "--retarget") == 0 && has_value) target = argv[++i];
-        else if (strcmp(a, "--map") == 0 && has_value) map = argv[++i];
-        else if (strcmp(a, "--in-fps") == 0 && has_value) {
-            if (parse_fps(argv[++i], &in_fps)) return cli_usage_error(usage, "bad --in-fps '%s'", argv[i]);
-        } else if (strcmp(a, "--fps") == 0 && has_value) {
-            if (parse_fps(argv[++i], &fps)) return cli_usage_error(usage, "bad --fps '%s'", argv[i]);
-        } else if (a[0] == '-' && a[1]) return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
-        else if (!in) in = a;
-        else return cli_usage_error(usage, "more than one input file");
-    }
-    if (!in) return cli_usage_error(usage, "no input file");
+    int nfiles, status;
+    const cli_option options[] = {
+        {"-o", CLI_STRING, &out, 0, 0},
+        {"--asf", CLI_STRING, &asf, 0, 0},
+        {"--retarget", CLI_STRING, &target, 0, 0},
+        {"--map", CLI_STRING, &map, 0, 0},
+        {"--in-fps", CLI_NUMBER, &in_fps, 1e-3, 1e4},
+        {"--fps", CLI_NUMBER, &fps, 1e-3, 1e4},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 6, &in, 1, &nfiles, &status)) return status;
+    if (!nfiles) return cli_usage_error(usage, "no input file");
     if (!out) return cli_usage_error(usage, "no output file (-o)");
     if (!target != !map) return cli_usage_error(usage, "--retarget and --map go together");
 
@@ -105,7 +87,7 @@ int cmd_convert(int argc, char **argv)
     if (rc == 0) rc = bvh_write_file(out, &s, &m, &d);
     motion_free(&m);
     skel_free(&s);
-    int status = cli_report(&d);
+    int reported = cli_report(&d);
     diag_sink_free(&d);
-    return rc ? CLI_INPUT_ERROR : status;
+    return rc ? CLI_INPUT_ERROR : reported;
 }

@@ -9,14 +9,14 @@
 #include "runtime/synth/motion_eval.h"
 
 static const char usage[] =
-    "usage: motionc diff A.bvh B.bvh [--tol LENGTH] [--sidecars A.json B.json] [--frame-tol N] [--json]\n"
+    "usage: motionc diff A.bvh B.bvh [--tol LENGTH] [--sidecar-a A.json --sidecar-b B.json] [--frame-tol N] [--json]\n"
     "Compares two motions by forward-kinematics joint positions (not text): per joint the\n"
     "max and mean distance, and the first frame and joint over the tolerance.  Skeletons\n"
     "must have the same joint names; differing frame counts or rates count as a difference\n"
     "(the common frames are compared).  With synthesis sidecars (given, or A.json and B.json\n"
     "beside the BVH files) the timing of actions, keyframe labels and events is compared too.\n"
     "  --tol LENGTH   tolerance with unit: 1cm (default), 5mm, 0.01m; a bare number is cm\n"
-    "  --sidecars A B the sidecars of A and B\n"
+    "  --sidecar-a F, --sidecar-b F  the sidecars of A and of B\n"
     "  --frame-tol N  frames an action boundary or label may move (default 0)\n"
     "  --json         print the report as JSON\n"
     "Exit status: 0 same within tolerance, 1 different (or unreadable input), 2 usage.\n";
@@ -53,29 +53,21 @@ static int compare_timing(const char *path_a, const char *path_b, int frame_tol,
 
 int cmd_diff(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *files[2] = {NULL, NULL}, *sidecars[2] = {NULL, NULL};
-    int nfiles = 0, json = 0, frame_tol = 0;
+    const char *files[2], *sidecars[2] = {NULL, NULL}, *tol_text = NULL;
+    long frame_tol = 0;
+    int nfiles, json = 0, status;
     double tol = MDIFF_DEFAULT_TOL_CM;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--tol") == 0 && i + 1 < argc) {
-            if (mdiff_parse_length(argv[++i], &tol)) return cli_usage_error(usage, "bad --tol '%s'", argv[i]);
-        } else if (strcmp(argv[i], "--frame-tol") == 0 && i + 1 < argc) {
-            unsigned long long v;
-            if (cli_parse_uint(argv[++i], 1000000, &v)) return cli_usage_error(usage, "bad --frame-tol '%s'", argv[i]);
-            frame_tol = (int)v;
-        } else if (strcmp(argv[i], "--sidecars") == 0 && i + 2 < argc) {
-            sidecars[0] = argv[++i];
-            sidecars[1] = argv[++i];
-        } else if (strcmp(argv[i], "--json") == 0) json = 1;
-        else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
-        else if (nfiles < 2) files[nfiles++] = argv[i];
-        else return cli_usage_error(usage, "more than two input files");
-    }
+    const cli_option options[] = {
+        {"--tol", CLI_STRING, &tol_text, 0, 0},
+        {"--frame-tol", CLI_INT, &frame_tol, 0, 1000000},
+        {"--sidecar-a", CLI_STRING, &sidecars[0], 0, 0},
+        {"--sidecar-b", CLI_STRING, &sidecars[1], 0, 0},
+        {"--json", CLI_FLAG, &json, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 5, files, 2, &nfiles, &status)) return status;
     if (nfiles != 2) return cli_usage_error(usage, "need two motion files");
+    if (tol_text && mdiff_parse_length(tol_text, &tol)) return cli_usage_error(usage, "bad --tol '%s'", tol_text);
+    if (!sidecars[0] != !sidecars[1]) return cli_usage_error(usage, "--sidecar-a and --sidecar-b go together");
     char *beside[2] = {NULL, NULL};
     if (!sidecars[0]) {
         beside[0] = sidecar_beside(files[0]);
@@ -95,7 +87,7 @@ int cmd_diff(int argc, char **argv)
     int loaded_a = cli_load_motion(files[0], NULL, 0, &sa, &ma, &d) == 0;
     int loaded_b = loaded_a && cli_load_motion(files[1], NULL, 0, &sb, &mb, &d) == 0;
     if (loaded_b && mdiff_compare(files[0], &sa, &ma, files[1], &sb, &mb, tol, &r, &d) == 0) {
-        if (!sidecars[0] || compare_timing(sidecars[0], sidecars[1], frame_tol, &r, &d) == 0) {
+        if (!sidecars[0] || compare_timing(sidecars[0], sidecars[1], (int)frame_tol, &r, &d) == 0) {
             if (json) mdiff_print_json(stdout, &r);
             else mdiff_print_text(stdout, &r);
             rc = r.differs ? CLI_INPUT_ERROR : CLI_OK;

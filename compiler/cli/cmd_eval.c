@@ -42,21 +42,15 @@ static int add_limits(meval_report *r, const char *file, const skeleton *s, cons
 
 int cmd_eval(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *file = NULL, *sidecar_path = NULL, *ref_path = NULL;
-    int json = 0;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--sidecar") == 0 && i + 1 < argc) sidecar_path = argv[++i];
-        else if (strcmp(argv[i], "--limits-ref") == 0 && i + 1 < argc) ref_path = argv[++i];
-        else if (strcmp(argv[i], "--json") == 0) json = 1;
-        else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
-        else if (!file) file = argv[i];
-        else return cli_usage_error(usage, "more than one input file");
-    }
-    if (!file) return cli_usage_error(usage, "no input file");
+    const char *file, *sidecar_path = NULL, *ref_path = NULL;
+    int json = 0, nfiles, status;
+    const cli_option options[] = {
+        {"--sidecar", CLI_STRING, &sidecar_path, 0, 0},
+        {"--limits-ref", CLI_STRING, &ref_path, 0, 0},
+        {"--json", CLI_FLAG, &json, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 3, &file, 1, &nfiles, &status)) return status;
+    if (!nfiles) return cli_usage_error(usage, "no input file");
 
     diag_sink d;
     diag_sink_init(&d);

@@ -78,25 +78,16 @@ static void print_extent(const skeleton *s, const motion *m)
 
 int cmd_info(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *file = NULL, *asf = NULL;
+    const char *asf = NULL, *file;
     double fps = 0;
-    int joints = 0;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--asf") == 0 && i + 1 < argc) asf = argv[++i];
-        else if (strcmp(argv[i], "--in-fps") == 0 && i + 1 < argc) {
-            char *end;
-            fps = strtod(argv[++i], &end);
-            if (*end || !(fps > 0 && fps <= 10000)) return cli_usage_error(usage, "bad --in-fps '%s'", argv[i]);
-        } else if (strcmp(argv[i], "--joints") == 0) joints = 1;
-        else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
-        else if (!file) file = argv[i];
-        else return cli_usage_error(usage, "more than one input file");
-    }
-    if (!file) return cli_usage_error(usage, "no input file");
+    int joints = 0, nfiles, status;
+    const cli_option options[] = {
+        {"--asf", CLI_STRING, &asf, 0, 0},
+        {"--in-fps", CLI_NUMBER, &fps, 1e-3, 1e4},
+        {"--joints", CLI_FLAG, &joints, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 3, &file, 1, &nfiles, &status)) return status;
+    if (!nfiles) return cli_usage_error(usage, "no input file");
 
     diag_sink d;
     diag_sink_init(&d);

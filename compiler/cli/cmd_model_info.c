@@ -15,19 +15,11 @@ static const char usage[] =
 
 int cmd_model_info(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *path = NULL;
-    int graph = 0;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--graph") == 0) graph = 1;
-        else if (argv[i][0] == '-') return cli_usage_error(usage, "unknown option '%s'", argv[i]);
-        else if (!path) path = argv[i];
-        else return cli_usage_error(usage, "more than one model");
-    }
-    if (!path) return cli_usage_error(usage, "a MODEL is required");
+    const char *path;
+    int graph = 0, npaths, status;
+    const cli_option options[] = {{"--graph", CLI_FLAG, &graph, 0, 0}};
+    if (cli_parse_args(argc, argv, usage, options, 1, &path, 1, &npaths, &status)) return status;
+    if (!npaths) return cli_usage_error(usage, "a MODEL is required");
     diag_sink d;
     diag_sink_init(&d);
     motion_model m;

@@ -17,24 +17,16 @@ static const char usage[] =
 
 int cmd_render(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *file = NULL, *out = NULL, *sidecar_path = NULL;
-    int every = 0;
-    for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "-o") == 0 && i + 1 < argc) out = argv[++i];
-        else if (strcmp(argv[i], "--sidecar") == 0 && i + 1 < argc) sidecar_path = argv[++i];
-        else if (strcmp(argv[i], "--every") == 0 && i + 1 < argc) {
-            unsigned long long v;
-            if (cli_parse_uint(argv[++i], 1000000, &v) || v < 1) return cli_usage_error(usage, "bad --every '%s'", argv[i]);
-            every = (int)v;
-        } else if (argv[i][0] == '-' && argv[i][1]) return cli_usage_error(usage, "unknown option '%s'", argv[i]);
-        else if (!file) file = argv[i];
-        else return cli_usage_error(usage, "more than one input file");
-    }
-    if (!file) return cli_usage_error(usage, "no input file");
+    const char *file, *out = NULL, *sidecar_path = NULL;
+    long every = 0;
+    int nfiles, status;
+    const cli_option options[] = {
+        {"-o", CLI_STRING, &out, 0, 0},
+        {"--sidecar", CLI_STRING, &sidecar_path, 0, 0},
+        {"--every", CLI_INT, &every, 1, 1000000},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 3, &file, 1, &nfiles, &status)) return status;
+    if (!nfiles) return cli_usage_error(usage, "no input file");
     if (!out) return cli_usage_error(usage, "no output file (-o OUT.png)");
 
     diag_sink d;
@@ -45,7 +37,7 @@ int cmd_render(int argc, char **argv)
     memset(&sc, 0, sizeof sc); /* sidecar_read_file initialises it; zeroed is safe to free */
     int rc = CLI_INPUT_ERROR;
     if (cli_load_motion(file, NULL, 0, &s, &m, &d) == 0) {
-        render_options opt = {file, every, sidecar_path ? &sc : NULL};
+        render_options opt = {file, (int)every, sidecar_path ? &sc : NULL};
         if ((!sidecar_path || sidecar_read_file(sidecar_path, &sc, &d) == 0) && render_png(out, &s, &m, &opt, &d) == 0)
             rc = CLI_OK;
         motion_free(&m);

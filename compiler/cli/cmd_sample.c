@@ -13,15 +13,6 @@ static const char usage[] =
     "Draws N latent vectors of PRIMITIVE (e.g. walk_leftStance) from its GMM with seed S and writes\n"
     "their decoded clips one after another (each from the origin) to one BVH at the model's frame rate.\n";
 
-static int parse_count(const char *s, long lo, long hi, long *out)
-{
-    char *end;
-    long v = strtol(s, &end, 10);
-    if (end == s || *end || v < lo || v > hi) return -1;
-    *out = v;
-    return 0;
-}
-
 static int sample_to_file(const motion_model *m, int prim, long n, unsigned long long seed, const char *out,
                           diag_sink *d)
 {
@@ -57,26 +48,17 @@ static int sample_to_file(const motion_model *m, int prim, long n, unsigned long
 
 int cmd_sample(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *path = NULL, *prim = NULL, *out = NULL;
+    const char *args[2], *out = NULL;
     long n = 1, seed = 1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int has_value = i + 1 < argc;
-        if (strcmp(a, "-n") == 0 && has_value) {
-            if (parse_count(argv[++i], 1, 100000, &n)) return cli_usage_error(usage, "-n takes 1 .. 100000");
-        } else if (strcmp(a, "--seed") == 0 && has_value) {
-            if (parse_count(argv[++i], 0, 0x7fffffffL, &seed)) return cli_usage_error(usage, "--seed takes 0 .. 2^31-1");
-        } else if (strcmp(a, "-o") == 0 && has_value) out = argv[++i];
-        else if (a[0] == '-' && a[1]) return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
-        else if (!path) path = a;
-        else if (!prim) prim = a;
-        else return cli_usage_error(usage, "unexpected argument '%s'", a);
-    }
-    if (!path || !prim || !out) return cli_usage_error(usage, "MODEL, PRIMITIVE and -o OUT.bvh are required");
+    int nargs, status;
+    const cli_option options[] = {
+        {"-n", CLI_INT, &n, 1, 100000},
+        {"--seed", CLI_INT, &seed, 0, 0x7fffffffL},
+        {"-o", CLI_STRING, &out, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 3, args, 2, &nargs, &status)) return status;
+    if (nargs != 2 || !out) return cli_usage_error(usage, "MODEL, PRIMITIVE and -o OUT.bvh are required");
+    const char *path = args[0], *prim = args[1];
     diag_sink d;
     diag_sink_init(&d);
     motion_model m;

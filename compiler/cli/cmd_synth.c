@@ -4,36 +4,24 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include "compiler/cli/cli.h"
-#include "runtime/core/bvh.h"
 #include "runtime/synth/ir.h"
 #include "runtime/synth/model_store.h"
 #include "runtime/synth/sidecar.h"
 #include "runtime/synth/synth.h"
 
 static const char usage[] =
-    "usage: motionc synth IR.json --model MODEL -o OUT.bvh [--seed N] [--sidecar OUT.json] [--no-ik] [-v]\n"
+    "usage: motionc synth IR.json --model MODEL -o OUT.bvh [--seed N] [--sidecar OUT.json] [--no-ik]\n"
+    "                    [--no-footlock] [-v]\n"
     "Synthesises the plan's motion on the model skeleton (cm, Y up, the model's frame rate) and writes\n"
     "OUT.bvh and, beside it, the sidecar OUT.json (per action its frames, primitives, labels, events and\n"
     "every constraint's target, achieved value and error).  Same plan, model and seed: same bytes.\n"
     "  --seed N        seed of the initial-guess sampling (default 1)\n"
     "  --sidecar PATH  where the sidecar goes (default: OUT with .json for .bvh)\n"
     "  --no-ik         no IK editing of keyframe residuals\n"
+    "  --no-footlock   no foot locking (planted feet may slide)\n"
     "  -v              timing on stderr (frames/s, time per primitive)\n";
-
-/* OUT.bvh -> OUT.json; other names get ".json" appended. */
-static char *sidecar_path_for(const char *bvh)
-{
-    size_t n = strlen(bvh);
-    char *p = malloc(n + 6);
-    if (!p) return NULL;
-    memcpy(p, bvh, n + 1);
-    if (n > 4 && strcmp(bvh + n - 4, ".bvh") == 0) p[n - 4] = 0;
-    strcat(p, ".json");
-    return p;
-}
 
 /* Whether two paths name one existing file. */
 static int same_file(const char *a, const char *b)
@@ -66,6 +54,7 @@ int cmd_synth(int argc, char **argv)
                 return cli_usage_error(usage, "--seed takes a non-negative integer");
             o.seed = v;
         } else if (strcmp(a, "--no-ik") == 0) o.ik = 0;
+        else if (strcmp(a, "--no-footlock") == 0) o.footlock = 0;
         else if (strcmp(a, "-v") == 0) verbose = 1;
         else if (a[0] == '-' && a[1]) return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
         else if (!ir_path) ir_path = a;
@@ -73,7 +62,7 @@ int cmd_synth(int argc, char **argv)
     }
     if (!ir_path || !model_path || !out) return cli_usage_error(usage, "IR.json, --model MODEL and -o OUT.bvh are required");
     if (strcmp(out, "-") == 0 && !side) return cli_usage_error(usage, "-o - needs --sidecar PATH");
-    char *side_owned = side ? NULL : sidecar_path_for(out);
+    char *side_owned = side ? NULL : cli_sidecar_path(out);
     if (!side) side = side_owned;
     diag_sink d;
     diag_sink_init(&d);
@@ -91,11 +80,7 @@ int cmd_synth(int argc, char **argv)
     if (!rc) rc = model_load(model_path, &m, &d);
     if (!rc) rc = synth_plan(&m, model_path, &plan, &o, &mo, &sc, &st, &d);
     if (!rc) {
-        rc = bvh_write_file(out, &m.skel, &mo, &d);
-        if (!rc && sidecar_write_file(&sc, side, &d)) {
-            if (strcmp(out, "-")) unlink(out); /* both files or neither */
-            rc = -1;
-        }
+        rc = cli_write_motion(out, side, &m.skel, &mo, &sc, &d);
         if (!rc && verbose)
             fprintf(stderr,
                     "motionc synth: %d frames, %d primitives in %.3f s (%.0f frames/s); per primitive %.2f ms mean, "

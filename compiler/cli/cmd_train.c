@@ -17,30 +17,20 @@ static const char usage[] =
 
 int cmd_train(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *manifest = NULL, *out = NULL, *mocap = NULL;
-    int threads = 2, quiet = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int has_value = i + 1 < argc;
-        if (strcmp(a, "-o") == 0 && has_value) out = argv[++i];
-        else if (strcmp(a, "--mocap") == 0 && has_value) mocap = argv[++i];
-        else if (strcmp(a, "--threads") == 0 && has_value) {
-            const char *v = argv[++i];
-            if (strcmp(v, "1") != 0 && strcmp(v, "2") != 0) return cli_usage_error(usage, "--threads takes 1 or 2");
-            threads = v[0] - '0';
-        } else if (strcmp(a, "--quiet") == 0) quiet = 1;
-        else if (a[0] == '-') return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
-        else if (!manifest) manifest = a;
-        else return cli_usage_error(usage, "more than one manifest");
-    }
-    if (!manifest || !out) return cli_usage_error(usage, "a MANIFEST and -o MODEL are required");
+    const char *manifest, *out = NULL, *mocap = NULL;
+    long threads = 2;
+    int quiet = 0, nmanifests, status;
+    const cli_option options[] = {
+        {"-o", CLI_STRING, &out, 0, 0},
+        {"--mocap", CLI_STRING, &mocap, 0, 0},
+        {"--threads", CLI_INT, &threads, 1, 2},
+        {"--quiet", CLI_FLAG, &quiet, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, 4, &manifest, 1, &nmanifests, &status)) return status;
+    if (!nmanifests || !out) return cli_usage_error(usage, "a MANIFEST and -o MODEL are required");
     diag_sink d;
     diag_sink_init(&d);
-    train_options o = {isatty(STDERR_FILENO) ? stderr : NULL, quiet ? NULL : stdout, threads};
+    train_options o = {isatty(STDERR_FILENO) ? stderr : NULL, quiet ? NULL : stdout, (int)threads};
     train_model_file(manifest, mocap, out, &o, NULL, &d);
     int rc = cli_report(&d);
     diag_sink_free(&d);

@@ -20,7 +20,7 @@
 
 #define NFEAT (3 * SEG_ROLE_COUNT) /* DTW features: body role joint positions, cm */
 #define WARP_STRICT_MIX 0.05
-#define TRAIN_MAX_SUBSTEPS 4 /* canonical frames per reference frame (decoded warp rates stay well above MODEL_WARP_MIN_RATE) */
+#define TRAIN_MAX_SUBSTEPS 2 /* canonical frames per reference frame (decoded warp rates stay well above MODEL_WARP_MIN_RATE) */
 #define CURVE_SUBSET 64 /* clips the error curves and the spatial component search use */
 
 /* One segment of one clip, root-normalised. */
@@ -516,9 +516,10 @@ static int dtw_distance(const train_clip *a, const train_clip *b, double *out, d
  * RMS over samples of the error vector's norm (with weighted frame parameters,
  * the RMS displacement of the skeleton's points in cm).  With `timing` the data
  * are the log increments of warps (dims 1) and the error is that of the warps
- * they add up to, in clip frames, each kept at its duration (keep_durations):
- * DTW leaves the increments noisy, and how finely the canonical timeline is
- * sampled changes that noise but not the timing it encodes. */
+ * they add up to, as a fraction of the clip's duration, each warp kept at its
+ * duration (keep_durations): DTW leaves the increments noisy, and how finely
+ * the canonical timeline is sampled changes that noise but not the timing it
+ * encodes; relative timing errors are speed errors, whatever the clip's length. */
 static int fit_rms(int c, double t0, double t1, int nsamples, const double *const *data, int count, int dims,
                    int timing, double *rms, diag_sink *d)
 {
@@ -547,7 +548,7 @@ static int fit_rms(int c, double t0, double t1, int nsamples, const double *cons
         for (int k = 0; k < nsamples; k++) {
             w += exp(data[i][k]);
             wf += exp(rec[k]) * duration / fitted;
-            sum += (wf - w) * (wf - w);
+            sum += (wf - w) * (wf - w) / (duration * duration);
         }
     }
     bspline_grid_free(&grid);
@@ -924,8 +925,8 @@ static int choose_spatial_components(const trainer *t, group_data *gd, double fr
     return 0;
 }
 
-/* RMS timing error (clip frames) of the warps of (a subset of) the training clips
- * decoded from their first k temporal components. */
+/* RMS timing error (fraction of each clip's duration) of the warps of (a subset
+ * of) the training clips decoded from their first k temporal components. */
 static int timing_error(const group_data *gd, int k, double *err, diag_sink *d)
 {
     const pca_model *tp = &gd->tp;
@@ -950,10 +951,10 @@ static int timing_error(const group_data *gd, int k, double *err, diag_sink *d)
         }
         bspline_grid_eval(&grid, c, 1, rec);
         const double *w = gd->warp + (size_t)i * N;
-        double t = 0;
+        double t = 0, duration = w[N - 1];
         for (int u = 1; u < N; u++) {
             t += exp(rec[u - 1]);
-            sum += (t - w[u]) * (t - w[u]);
+            sum += (t - w[u]) * (t - w[u]) / (duration * duration);
         }
     }
     bspline_grid_free(&grid);
@@ -964,10 +965,11 @@ static int timing_error(const group_data *gd, int k, double *err, diag_sink *d)
 }
 
 /* Temporal components kept: at least the variance fraction, and more while the
- * decoded warps of the training clips are off by more than tol_frames (RMS):
+ * decoded warps of the training clips are off by more than tol (RMS, fraction of
+ * the duration):
  * the DTW steps dominate the variance of the log increments, and the 95 % they
  * explain can miss the clips' durations (slow steps decoded fast slide more). */
-static int choose_temporal_components(group_data *gd, double fraction, double tol_frames, diag_sink *d)
+static int choose_temporal_components(group_data *gd, double fraction, double tol, diag_sink *d)
 {
     pca_model *tp = &gd->tp;
     int keep = 1;
@@ -976,7 +978,7 @@ static int choose_temporal_components(group_data *gd, double fraction, double to
     for (;; keep++) {
         double err;
         if (timing_error(gd, keep, &err, d)) return -1;
-        if (err <= tol_frames || keep == tp->ncomp) break;
+        if (err <= tol || keep == tp->ncomp) break;
     }
     pca_truncate(tp, keep);
     return 0;
@@ -1082,7 +1084,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     }
     if (!rc) {
         for (int s = 0; s < sub; s++) subrows[s] = gd.z + (size_t)((long)s * gd.n / sub) * (N - 1);
-        rc = choose_basis(1, N - 1, N - 1, subrows, sub, 1, 1, mf->temporal_tolerance_frames, &gd.ntcoefs, NULL, d);
+        rc = choose_basis(1, N - 1, N - 1, subrows, sub, 1, 1, mf->temporal_tolerance, &gd.ntcoefs, NULL, d);
     }
     free(subrows);
     size_t nc = (size_t)gd.ncoefs * nd;
@@ -1104,7 +1106,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     if (!rc) rc = pca_fit(&gd.sp, gd.scoef, gd.n, (int)nc, 1.0, d);
     if (!rc) rc = choose_spatial_components(t, &gd, mf->variance, mf->recon_tolerance_cm, &recon, d);
     if (!rc) rc = pca_fit(&gd.tp, gd.tcoef, gd.n, gd.ntcoefs, 1.0, d);
-    if (!rc) rc = choose_temporal_components(&gd, mf->variance, mf->recon_tolerance_frames, d);
+    if (!rc) rc = choose_temporal_components(&gd, mf->variance, mf->recon_tolerance_time, d);
     if (!rc) rc = keep_durations(&gd, &gd.tp, d);
     int dim = 0;
     double tscale = 1;
@@ -1124,15 +1126,6 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
             pca_project(&gd.tp, gd.tcoef + (size_t)i * gd.ntcoefs, x + gd.sp.ncomp);
             for (int k = 0; k < gd.tp.ncomp; k++) x[gd.sp.ncomp + k] *= tscale;
         }
-    }
-    if (!rc && getenv("DUMP_LATENT")) { /* DEBUG */
-        char fn[512];
-        snprintf(fn, sizeof fn, "%s/%s.lat", getenv("DUMP_LATENT"), g->name);
-        FILE *f = fopen(fn, "wb");
-        if (f) { fwrite(&gd.n, sizeof(int), 1, f); fwrite(&dim, sizeof(int), 1, f); fwrite(gd.latent, sizeof(double), (size_t)gd.n * dim, f); fclose(f); }
-        snprintf(fn, sizeof fn, "%s/%s.clips", getenv("DUMP_LATENT"), g->name);
-        f = fopen(fn, "wb");
-        if (f) { fwrite(&gd.n, sizeof(int), 1, f); for (int i = 0; i < gd.n; i++) { fwrite(&gd.clips[i]->nframes, sizeof(int), 1, f); fwrite(gd.clips[i]->params, sizeof(double), (size_t)gd.clips[i]->nframes * nd, f);} fclose(f); }
     }
     gmm_fit_options go;
     gmm_fit_default_options(&go);
@@ -1324,7 +1317,7 @@ static void print_report(const trainer *t, const train_report *rep, FILE *out)
                 p->ncoefs, p->ntcoefs, p->nspatial + p->ntemporal, p->gmm_k, p->aic, p->bic, p->mean_loglik,
                 p->recon_error_cm);
     }
-    fprintf(out, "spatial B-spline error curves (basis count: RMS of the frame parameters):\n");
+    fprintf(out, "spatial B-spline error curves (basis count: RMS displacement of joints and end sites, cm):\n");
     for (int i = 0; i < rep->nprims; i++) {
         const train_prim_report *p = &rep->prims[i];
         if (!p->trained) continue;

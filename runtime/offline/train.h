@@ -12,10 +12,18 @@
  *   max_samples N            at most N clips per primitive (evenly thinned, in
  *                            file order), keeping training time bounded
  *   min_samples N            primitives with fewer clips are left out (reported)
- *   spatial_tolerance E      B-spline basis count: the smallest whose RMS fit error
- *   temporal_tolerance E     of the frame parameters (metres / quaternion units) or
- *                            of the Z-transformed warp is <= E
- *   variance F               FPCA kept variance fraction (0.95)
+ *   spatial_tolerance_cm E   B-spline basis count: the smallest whose RMS fit error
+ *                            is <= E: displacement of the joints and end sites
+ *                            (cm, weighted parameters, see below; default 0.3)
+ *   temporal_tolerance E     ... and timing error of the warp the fitted log
+ *                            increments add up to, as a fraction of the clip's
+ *                            duration (default 0.03)
+ *   variance F               FPCA kept variance fraction (0.95): at least F, and
+ *   recon_tolerance_cm E     more spatial components while the training clips'
+ *                            reconstruction has a mean joint-position error > E
+ *                            (default 1.5; a subset of 64 clips is measured)
+ *   recon_tolerance_time E   more temporal components while their decoded warps'
+ *                            RMS timing error is > E of the duration (default 0.05)
  *   gmm_kmax K               GMM sizes tried, 1 .. K (chosen by AIC; BIC reported)
  *   seed S                   seed of every random choice (EM, tree samples)
  *   action NAME RULE [PARAM=VALUE ...]
@@ -44,11 +52,16 @@
  * origin, facing +Z) → banded DTW on the positions of the segmentation body
  * joints to the reference clip (the one with the least mean DTW cost per path
  * step to the others, chosen among at most TRAIN_REFERENCE_CANDIDATES evenly
- * spread clips) → warp made strictly increasing and stretched onto the whole
- * clip → frame parameters (model.h) interpolated at the warp, each joint's
- * quaternion track continuous in time and on the reference's hemisphere →
- * B-spline fit per dimension (basis count from the error curve, reported) →
- * spatial FPCA; temporal FPCA of the Z-transformed warps, whose coefficients
+ * spread clips), on a canonical timeline of up to 2 frames per reference frame
+ * (twice as fine as the longest clip) → warp made strictly increasing and
+ * stretched onto the whole clip → frame parameters (model.h) interpolated at
+ * the warp, each joint's quaternion track continuous in time and on the
+ * reference's hemisphere, weighted so that squared differences approximate the
+ * mean squared displacement (cm^2) of the joints and end sites (hips
+ * translation x 100; a joint's quaternion x 2 x the RMS lever arm of the
+ * points it moves) → B-spline fit per dimension (basis count from the error
+ * curve, reported) → spatial FPCA in the weighted space (the model stores
+ * unweighted bases); temporal FPCA of the Z-transformed warps, whose coefficients
  * are shifted so that decoded clips keep their durations (the spline and the
  * PCA smooth the log increments, which by Jensen's inequality shortens them)
  * → GMM by EM with K by AIC → cluster tree on 1000 GMM samples → labels (mean
@@ -89,12 +102,12 @@ typedef struct {
     int ncoefs, ntcoefs; /* chosen basis counts */
     int ncurve;
     int curve_coefs[TRAIN_MAX_CURVE];
-    double curve_rms[TRAIN_MAX_CURVE]; /* spatial fit RMS per basis count */
+    double curve_rms[TRAIN_MAX_CURVE]; /* spatial fit RMS displacement (cm) per basis count */
     int nspatial, ntemporal;
     int gmm_k;
     double aic, bic, mean_loglik;
-    double recon_error_cm; /* mean joint-position error (FK) of the training clips
-                              reconstructed from their FPCA coordinates, canonical time */
+    double recon_error_cm; /* mean joint-position error (FK) of all the training clips
+                              reconstructed from their spatial FPCA coordinates, canonical time */
     int trained;           /* 0: left out (too few clips) */
 } train_prim_report;
 

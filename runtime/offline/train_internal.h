@@ -41,7 +41,7 @@ struct train_manifest {
     char *target;        /* relative to the data root */
     double fps;
     int max_samples, min_samples;
-    double spatial_tolerance_cm, temporal_tolerance_frames, variance, recon_tolerance_cm, recon_tolerance_frames;
+    double spatial_tolerance_cm, temporal_tolerance, variance, recon_tolerance_cm, recon_tolerance_time;
     int gmm_kmax;
     uint64_t seed;
     int nactions;

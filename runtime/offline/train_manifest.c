@@ -205,8 +205,8 @@ static int parse_global(parser *p, char **w, int n, int *handled)
     } reals[] = {{"fps", &mf->fps, 1, 1000},
                  {"spatial_tolerance_cm", &mf->spatial_tolerance_cm, 0, 100},
                  {"recon_tolerance_cm", &mf->recon_tolerance_cm, 0, 100},
-                 {"recon_tolerance_frames", &mf->recon_tolerance_frames, 0, 100},
-                 {"temporal_tolerance_frames", &mf->temporal_tolerance_frames, 0, 100},
+                 {"recon_tolerance_time", &mf->recon_tolerance_time, 0, 1},
+                 {"temporal_tolerance", &mf->temporal_tolerance, 0, 1},
                  {"variance", &mf->variance, 0.5, 1}};
     for (size_t i = 0; i < sizeof reals / sizeof reals[0]; i++)
         if (strcmp(k, reals[i].name) == 0) {
@@ -266,8 +266,8 @@ int train_manifest_read(const char *path, const char *mocap_root, train_manifest
     mf->min_samples = 5;
     mf->spatial_tolerance_cm = 0.3;
     mf->recon_tolerance_cm = 1.5;
-    mf->recon_tolerance_frames = 0.5;
-    mf->temporal_tolerance_frames = 0.25;
+    mf->recon_tolerance_time = 0.05;
+    mf->temporal_tolerance = 0.03;
     mf->variance = 0.95;
     mf->gmm_kmax = 8;
     mf->seed = 1;

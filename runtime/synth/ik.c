@@ -9,7 +9,9 @@
  * the Bandai-Namco skeleton shares the movement with a neighbour: the collar
  * bone (Shoulder) takes little of an arm raise, the forearm twist lives in
  * LowerArm so the wrist (Hand) twists little, and spine joints are stiff
- * helpers.  Stiffness is the regulariser weight in cm per radian: how many
+ * helpers.  Hinges (elbow, knee) get +-12 degrees of sideways play: the
+ * captured Bandai-Namco walks reach 8.6 degrees against the hinge axis that a
+ * standing reference pose defines.  Stiffness is the regulariser weight in cm per radian: how many
  * centimetres of target error one radian of that joint's change is worth. */
 static const ik_limit limit_table[] = {
     /* name          twist        flex          side         stiff hinge */
@@ -22,14 +24,14 @@ static const ik_limit limit_table[] = {
     {"Shoulder_R",  -10,  10,   -15,  20,    -10,  25,    4.0, 0},
     {"UpperArm_L",  -80,  80,   -50, 170,    -30, 150,    0.5, 0},
     {"UpperArm_R",  -80,  80,   -50, 170,    -30, 150,    0.5, 0},
-    {"LowerArm_L",  -80,  80,     0, 150,     -5,   5,    0.5, 1},
-    {"LowerArm_R",  -80,  80,     0, 150,     -5,   5,    0.5, 1},
+    {"LowerArm_L",  -80,  80,     0, 150,    -12,  12,    0.5, 1},
+    {"LowerArm_R",  -80,  80,     0, 150,    -12,  12,    0.5, 1},
     {"Hand_L",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
     {"Hand_R",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
     {"UpperLeg_L",  -40,  40,   -20, 120,    -20,  45,    1.0, 0},
     {"UpperLeg_R",  -40,  40,   -20, 120,    -20,  45,    1.0, 0},
-    {"LowerLeg_L",  -20,  20,  -150,   0,     -5,   5,    1.0, 1},
-    {"LowerLeg_R",  -20,  20,  -150,   0,     -5,   5,    1.0, 1},
+    {"LowerLeg_L",  -20,  20,  -150,   0,    -12,  12,    1.0, 1},
+    {"LowerLeg_R",  -20,  20,  -150,   0,    -12,  12,    1.0, 1},
     {"Foot_L",      -20,  20,   -45,  30,    -25,  25,    1.0, 0},
     {"Foot_R",      -20,  20,   -45,  30,    -25,  25,    1.0, 0},
     {"Toes_L",      -10,  10,   -30,  60,    -10,  10,    1.0, 0},

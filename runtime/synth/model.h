@@ -11,6 +11,9 @@
  *                      cubic B-spline coefficients (row per basis function) of
  *                      p over the canonical timeline u in [0, nframes - 1]:
  *                          C = spatial_mean + spatial_comp^T x[0 .. nspatial).
+ *                      The PCA ran on coefficients weighted per dimension (cm of
+ *                      joint displacement, train.h), so the rows of spatial_comp
+ *                      are orthonormal in that metric, not in parameter units.
  *   temporal part      x[nspatial .. dim): PCA coordinates of the ntcoefs
  *                      B-spline coefficients of the Z-transformed warp, SCALED
  *                      by temporal_scale (latent = temporal_scale * PCA
@@ -44,10 +47,10 @@
 #define MODEL_MAX_LABELS 8
 #define MODEL_FPS 30.0
 /* Bounds on the warp increments at decode (clip frames per canonical frame;
- * training puts up to 4 canonical frames on a reference frame, so typical rates
- * are 0.25 .. 1): latent vectors far outside the training data could otherwise
+ * training puts up to 2 canonical frames on a reference frame, so typical rates
+ * are 0.5 .. 1): latent vectors far outside the training data could otherwise
  * explode or freeze time. */
-#define MODEL_WARP_MIN_RATE 0.05
+#define MODEL_WARP_MIN_RATE 0.2
 #define MODEL_WARP_MAX_RATE 5.0
 
 typedef enum { MODEL_PRIM_START, MODEL_PRIM_STANDARD, MODEL_PRIM_END } model_prim_type;
@@ -80,12 +83,12 @@ typedef struct {
     char action[MODEL_NAME_MAX];    /* "walk", "pickRight", ... */
     char primitive[MODEL_NAME_MAX]; /* "leftStance", "reach", ... */
     model_prim_type type;
-    int nframes;   /* canonical frame count (the reference clip's), >= 2 */
+    int nframes;   /* canonical frame count (the reference clip's, or finer), >= 2 */
     int ndims;     /* 3 + 4 * njoints */
     int ncoefs;    /* spatial B-spline basis functions, 4 .. nframes */
     int nspatial;  /* spatial PCA components */
     double *spatial_mean; /* [ncoefs * ndims] */
-    double *spatial_comp; /* [nspatial * ncoefs * ndims] orthonormal rows */
+    double *spatial_comp; /* [nspatial * ncoefs * ndims] rows (see the file comment) */
     int ntcoefs;   /* temporal B-spline basis functions over u in [1, nframes - 1] */
     int ntemporal; /* temporal PCA components (may be 0: all clips had the same warp) */
     double *temporal_mean; /* [ntcoefs] */

@@ -48,6 +48,9 @@
  *     }
  *   ]
  * }
+ * An action's frames follow the previous action's; a primitive's range
+ * starts at the join frame it shares with the previous primitive (the two are
+ * one instant), so consecutive primitive ranges overlap by one frame.
  * Trajectory constraints report the hips' floor point at the action's last
  * frame against the path's last point; keyframes the joint at the label's frame.
  * Members appear in the order shown, 2-space indentation; numbers are rounded

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every benchmark binary in the directory given as $1 and prints their
+# Runs every benchmark binary in the directory given as $1, then every
+# tests/bench/bench_*.sh script (CLI-level benchmarks), and prints their
 # figures.  Environment: MOCAP_DIR (real capture), MOTIONC (binary under test).
 # Nothing timing-dependent is asserted; the exit status is non-zero only when
 # a benchmark fails to run.
@@ -14,6 +15,15 @@ for bin in "$dir"/*; do
   name=$(basename "$bin")
   echo "== $name"
   if ! "$bin"; then
+    echo "$name: failed" >&2
+    status=1
+  fi
+done
+for script in tests/bench/bench_*.sh; do
+  [ -f "$script" ] || continue
+  name=$(basename "$script" .sh)
+  echo "== $name"
+  if ! bash "$script"; then
     echo "$name: failed" >&2
     status=1
   fi

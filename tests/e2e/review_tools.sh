@@ -134,7 +134,7 @@ run "$MOTIONC" eval "$turn" --sidecar "$WORK/bad.json"
 [ "$rc" = 1 ] || fail "sidecar for other frames: exit $rc"
 grep -q "bad.json: error: sidecar is for 5 frames" "$WORK/err.txt" || fail "sidecar mismatch message"
 
-# timing from sidecars beside the BVH files (X.json next to X.bvh), or given with --sidecars
+# timing from sidecars beside the BVH files (X.json next to X.bvh), or given with --sidecar-a/--sidecar-b
 cp "$turn" "$WORK/t1.bvh"; cp "$turn" "$WORK/t2.bvh"; cp "$WORK/turn.json" "$WORK/t1.json"
 sed 's/"frames": \[0, 59\]/"frames": [0, 61]/; s/"frames": \[60,/"frames": [62,/; s/"frame": 80}/"frame": 83}/' \
   "$WORK/turn.json" > "$WORK/t2.json"
@@ -145,8 +145,8 @@ grep -q "^  #1 pick right  *frames 60-101 vs 62-101 (start +2, end +0)$" "$WORK/
 grep -q "^  #1 pick: contact  *frame 80 vs 83 (+3)$" "$WORK/out.txt" || fail "label timing"
 run "$MOTIONC" diff "$WORK/t1.bvh" "$WORK/t2.bvh" --frame-tol 3
 [ "$rc" = 0 ] || fail "timing within 3 frames: exit $rc"
-run "$MOTIONC" diff "$WORK/t1.bvh" "$WORK/t2.bvh" --sidecars "$WORK/t1.json" "$WORK/t1.json" --json
-[ "$rc" = 0 ] && grep -q '"timing": {"same": true' "$WORK/out.txt" || fail "--sidecars: exit $rc"
+run "$MOTIONC" diff "$WORK/t1.bvh" "$WORK/t2.bvh" --sidecar-a "$WORK/t1.json" --sidecar-b "$WORK/t1.json" --json
+[ "$rc" = 0 ] && grep -q '"timing": {"same": true' "$WORK/out.txt" || fail "--sidecar-a/-b: exit $rc"
 rm "$WORK/t2.json"
 run "$MOTIONC" diff "$WORK/t1.bvh" "$WORK/t2.bvh"
 [ "$rc" = 0 ] && grep -q "only .*t1.json has a sidecar" "$WORK/err.txt" || fail "one sidecar: exit $rc"

@@ -1,7 +1,9 @@
 /* Training on a few real clips (Bandai-Namco walks, HDM05 grabs retargeted):
- * identical bytes from two runs, FPCA reconstruction under 2 cm, sampled walk
- * steps whose planted feet slide no more than the capture's, and clear errors
- * with no model file for absent, corrupt or mis-specified data. */
+ * identical bytes from two runs, sampled walk steps whose planted feet slide no
+ * more than the capture's, and clear errors with no model file for absent,
+ * corrupt or mis-specified data; FPCA reconstruction under 2 cm for every
+ * primitive of a default-style manifest (the default model's reach, place, back
+ * step and raise data, a few forward walks). */
 #include "tests/support/testutil.h"
 
 #include <limits.h>
@@ -18,22 +20,27 @@
 
 #define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
 
+/* The data root and the HDM05 map, absolute: manifests live in the temporary directory. */
+static void manifest_paths(char *root, size_t rootlen, char *map, size_t maplen)
+{
+    char cwd[PATH_MAX];
+    assert_non_null(getcwd(cwd, sizeof cwd));
+    snprintf(map, maplen, "%s/examples/models/hdm05_to_bandai.map", cwd);
+    const char *mocap = test_mocap_dir();
+    if (mocap[0] == '/') snprintf(root, rootlen, "%s", mocap);
+    else snprintf(root, rootlen, "%s/%s", cwd, mocap);
+}
+
 static void write_manifest(const char *path, const char *extra_sources)
 {
-    /* the manifest lives in the temporary directory: name the repository's map absolutely */
-    char cwd[PATH_MAX], map[PATH_MAX + 64];
-    assert_non_null(getcwd(cwd, sizeof cwd));
-    snprintf(map, sizeof map, "%s/examples/models/hdm05_to_bandai.map", cwd);
-    char root[PATH_MAX + 64];
-    const char *mocap = test_mocap_dir();
-    if (mocap[0] == '/') snprintf(root, sizeof root, "%s", mocap);
-    else snprintf(root, sizeof root, "%s/%s", cwd, mocap);
+    char root[PATH_MAX + 64], map[PATH_MAX + 64];
+    manifest_paths(root, sizeof root, map, sizeof map);
     char text[16384];
     snprintf(text, sizeof text,
              "# small manifest for tests\n"
              "data_root %s\n"
              "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
-             "max_samples 60\nmin_samples 3\ngmm_kmax 3\nseed 5\nspatial_tolerance 0.002\n"
+             "max_samples 60\nmin_samples 3\ngmm_kmax 3\nseed 5\n"
              "action walk walk\n"
              "action pick reach\n"
              "source walks\n"
@@ -83,7 +90,7 @@ static int setup(void **state)
     diag_print(&d, stderr);
     diag_sink_free(&d);
     if (rc) return -1;
-    /* the reconstruction check needs the report: keep it for the test */
+    /* the contents check reads the report: keep it for the test */
     train_report *keep = malloc(sizeof *keep);
     if (!keep) return -1;
     *keep = rep;
@@ -119,7 +126,7 @@ static void test_training_twice_gives_identical_bytes(void **state)
     diag_sink_free(&d);
 }
 
-static void test_model_contents_and_reconstruction(void **state)
+static void test_model_contents(void **state)
 {
     const train_report *rep = *state;
     motion_model m;
@@ -142,15 +149,63 @@ static void test_model_contents_and_reconstruction(void **state)
     int l = model_find(&m, "walk_leftStance"), r = model_find(&m, "walk_rightStance"), found = 0;
     for (int e = 0; e < m.nedges; e++) found |= m.edges[e].from == l && m.edges[e].to == r;
     assert_true(found);
-    int checked = 0;
-    for (int i = 0; i < rep->nprims; i++) {
-        if (!rep->prims[i].trained) continue;
-        if (rep->prims[i].recon_error_cm >= 2.0)
-            fail_msg("%s: FPCA reconstruction error %.2f cm", rep->prims[i].name, rep->prims[i].recon_error_cm);
-        checked++;
-    }
-    assert_true(checked >= 4);
+    assert_true(rep->nprims >= 4);
     model_free(&m);
+    diag_sink_free(&d);
+}
+
+/* The default manifest's settings on its reach, place and back-step data (all
+ * of it: their spread is what 95 % of the variance missed), a few forward walks
+ * and raises: every primitive's training clips reconstruct from their FPCA
+ * coordinates with a mean joint-position error under 2 cm. */
+static void test_fpca_reconstruction_under_2cm_on_default_data(void **state)
+{
+    (void)state;
+    char root[PATH_MAX + 64], map[PATH_MAX + 64];
+    manifest_paths(root, sizeof root, map, sizeof map);
+    char text[16384];
+    snprintf(text, sizeof text,
+             "data_root %s\n"
+             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
+             "max_samples 1000\nmin_samples 3\ngmm_kmax 8\nseed 1\n"
+             "spatial_tolerance_cm 0.3\ntemporal_tolerance 0.03\nvariance 0.95\n"
+             "recon_tolerance_cm 1.5\nrecon_tolerance_time 0.05\n"
+             "action walk walk\naction pick reach\naction place reach\naction raise reach\n"
+             "source walks\n  format bvh\n"
+             "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
+             "  files bandai-namco-research-motiondataset/dataset-1/dataset-1_walk-back_*.bvh\n"
+             "  action walk\n"
+             "source grabs\n  format amc\n  files hdm05/grabHighR/*.amc\n  asf hdm05/asf/HDM_{2}.asf\n"
+             "  fps 120\n  map %s\n  action pick\n"
+             "source deposits\n  format amc\n  files hdm05/depositFloorR/*.amc\n  asf hdm05/asf/HDM_{2}.asf\n"
+             "  fps 120\n  map %s\n  action place\n"
+             "source raise\n  format bvh\n  files " BANDAI "dataset-2_raise-up-right-hand_normal_00[1-9].bvh\n"
+             "  action raise\n",
+             root, map, map);
+    const char *mf = test_tmp_path("default_style.train");
+    test_write_file(mf, text);
+    diag_sink d;
+    diag_sink_init(&d);
+    train_options o = {NULL, NULL, 2};
+    train_report rep;
+    int rc = train_model_file(mf, NULL, test_tmp_path("default_style.model"), &o, &rep, &d);
+    diag_print(&d, stderr);
+    assert_int_equal(rc, 0);
+    const char *needed[] = {"walk_leftStance",    "walk_backLeftStance", "walk_backRightStance", "pickRight_reach",
+                            "pickRight_retrieve", "placeRight_reach",    "placeRight_retrieve",  "raiseRight_reach"};
+    for (size_t k = 0; k < sizeof needed / sizeof needed[0]; k++) {
+        int found = 0;
+        for (int i = 0; i < rep.nprims; i++) found |= rep.prims[i].trained && strcmp(rep.prims[i].name, needed[k]) == 0;
+        if (!found) fail_msg("default-style model lacks %s", needed[k]);
+    }
+    for (int i = 0; i < rep.nprims; i++) {
+        const train_prim_report *p = &rep.prims[i];
+        if (!p->trained) continue;
+        print_message("%-24s %4d clips  %3d spatial components  recon %.3f cm\n", p->name, p->nsamples, p->nspatial,
+                      p->recon_error_cm);
+        if (!(p->recon_error_cm < 2.0)) fail_msg("%s: FPCA reconstruction error %.2f cm", p->name, p->recon_error_cm);
+    }
+    train_report_free(&rep);
     diag_sink_free(&d);
 }
 
@@ -240,10 +295,7 @@ static void test_sampled_steps_do_not_slide_more_than_capture(void **state)
     double sampled = ssum / scount;
     print_message("planted-foot slide: capture %.2f cm/s (%ld frames), sampled steps %.2f cm/s (%ld frames)\n",
                   capture, count, sampled, scount);
-    /* New motions blend the training clips linearly (PCA + GMM), which loosens the
-     * stance a little: measured +4..6 % on this data (issue 3 report).  More than
-     * 10 % means the representation or the alignment lost the contacts. */
-    assert_true(sampled <= 1.10 * capture);
+    assert_true(sampled <= capture);
     model_decoder_destroy(dec);
     model_free(&m);
 }
@@ -287,7 +339,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_training_twice_gives_identical_bytes),
-        cmocka_unit_test(test_model_contents_and_reconstruction),
+        cmocka_unit_test(test_model_contents),
+        cmocka_unit_test(test_fpca_reconstruction_under_2cm_on_default_data),
         cmocka_unit_test(test_sampled_steps_do_not_slide_more_than_capture),
         cmocka_unit_test(test_bad_data_gives_clear_error_and_no_model),
     };

@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# bench_batch — `motionc compile PLANS --out-dir DIR -j N` on the two example
+# workplaces: every example plan (they need composed actions the model does
+# not have yet, so they fail; the bench shows why) and plans that synthesise
+# today (three copies of each).  Figures per batch, -j1 against -j2: time per plan, frames/s.  The
+# default model is trained first into a scratch directory (about 10 s).
+# Environment: MOTIONC, MOCAP_DIR.  Figures only; fails only when a run breaks.
+set -euo pipefail
+: "${MOTIONC:?}" "${MOCAP_DIR:?}"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+"$MOTIONC" train examples/models/default.train -o "$work/default.model" --mocap "$MOCAP_DIR" --quiet
+
+cell=$work/pick-place-cell station=$work/screw-station
+mkdir -p "$cell" "$station"
+cp examples/pick-place-cell/plan.wi "$cell/example.wi"
+cp examples/screw-station/plan.wi "$station/example.wi"
+cat > "$cell/aisle.wi" <<'EOF'
+walk to the rack via the aisle.
+walk to the workbench via the aisle facing the monitor.
+EOF
+cat > "$cell/shelf.wi" <<'EOF'
+walk to the rack via the aisle.
+pick the bolt M8 from the middle shelf.
+put it on the top shelf.
+walk to the entrance via the aisle.
+wait 1 s.
+EOF
+cat > "$cell/bins.wi" <<'EOF'
+walk to bin 1 via the aisle.
+pick up the bolt M6 from bin 1 with the right hand.
+put it on the middle shelf.
+wait 1 s.
+walk to the aisle.
+EOF
+cat > "$cell/top.wi" <<'EOF'
+walk to the rack via the aisle facing the top shelf.
+pick the small box from the top shelf.
+put it on the bottom shelf.
+walk to the entrance via the aisle facing 0°.
+EOF
+cat > "$station/bearing.wi" <<'EOF'
+walk to the assembly table via the aisle.
+pick up the bearing with the right hand.
+put it on the parts tray.
+walk to the door.
+EOF
+cat > "$station/tool.wi" <<'EOF'
+walk to the tool holder.
+pick the screwdriver with the right hand.
+put it on the tool holder.
+wait 1 s.
+EOF
+cat > "$station/trolley.wi" <<'EOF'
+walk to the trolley via the aisle.
+walk to the tool holder.
+pick the screwdriver with the right hand.
+put it on the tool holder.
+walk to the door via the aisle facing 180°.
+EOF
+
+# three copies of each plan that synthesises: enough plans for -j2 to use both cores
+for f in "$cell"/*.wi "$station"/*.wi; do
+  case $f in */example.wi) continue ;; esac
+  for k in 2 3; do cp "$f" "${f%.wi}-$k.wi"; done
+done
+for ex in pick-place-cell screw-station; do
+  "$MOTIONC" kb load "examples/$ex/scene.sql" -o "$work/$ex.db"
+done
+
+cd "$work" # plans by their short names in the summaries
+for ex in pick-place-cell screw-station; do
+  dir=$ex
+  for j in 1 2; do
+    out=out-$ex-$j
+    set +e
+    "$MOTIONC" compile "$dir"/*.wi --scene "$work/$ex.db" --model "$work/default.model" --out-dir "$out" -j "$j" \
+      > "$out.txt" 2> "$out.err"
+    rc=$?
+    set -e
+    [ "$rc" -le 1 ] || { cat "$out.err"; exit 1; }
+    if [ "$j" = 1 ]; then
+      echo "-- $ex (-j1)"
+      cat "$out.txt"
+      grep -m1 "^$dir/example.wi:[0-9]*:[0-9]*: error:" "$out.err" | sed "s|^$dir/|example plan failed: |" || true
+    fi
+    # the summary's ok rows: frames and time taken; its last line: the wall time
+    awk -v ex="$ex" -v j="$j" '
+      $2 == "ok" { n++; frames += $3; motion += $4; t += $6 }
+      $2 == "failed" { failed++ }
+      / plans?: / { wall = $(NF - 3) }
+      END {
+        printf "%s -j%d: %d ok, %d failed; %d frames (%.1f s of motion) in %.2f s wall: %.3f s per ok plan, %.0f frames/s\n",
+               ex, j, n, failed, frames, motion, wall, (n ? t / n : 0), (wall > 0 ? frames / wall : 0)
+      }' "$out.txt"
+  done
+done
