@@ -274,6 +274,7 @@ int batch_run(const char *out_dir, batch_job *jobs, size_t njobs, int parallel, 
             if (r.slots[i].pid == pid) finish_job(&r, i, status);
         print_logs(&r, &printed, 0);
     }
+    print_logs(&r, &printed, 1); /* jobs that never started (fork failed) have only a note */
     remove_staging(stage_dir);
     if (installed) restore_signals(&r);
     for (size_t i = 0; i < njobs; i++) {

@@ -54,9 +54,6 @@ int cli_usage_error(const char *usage, const char *fmt, ...) __attribute__((form
 int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skeleton *skel, motion *mot,
                     diag_sink *d);
 
-/* Parses a decimal integer in [0, max] (no sign, nothing after it). 0 or -1. */
-int cli_parse_uint(const char *text, unsigned long long max, unsigned long long *out);
-
 /* Where the sidecar of a motion goes: OUT.bvh -> OUT.json, other names get
  * ".json" appended.  malloc'd; NULL when out of memory. */
 char *cli_sidecar_path(const char *bvh_path);

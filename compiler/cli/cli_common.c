@@ -125,17 +125,6 @@ int cli_usage_error(const char *usage, const char *fmt, ...)
     return CLI_USAGE;
 }
 
-int cli_parse_uint(const char *text, unsigned long long max, unsigned long long *out)
-{
-    char *end;
-    if (text[0] < '0' || text[0] > '9') return -1;
-    errno = 0;
-    unsigned long long v = strtoull(text, &end, 10);
-    if (*end || errno || v > max) return -1;
-    *out = v;
-    return 0;
-}
-
 char *cli_sidecar_path(const char *bvh_path)
 {
     size_t n = strlen(bvh_path);

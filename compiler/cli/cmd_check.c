@@ -38,7 +38,7 @@ static const char compile_usage[] =
     "Compiles plans to motion: front end, IR, synthesis on the model; writes OUT.bvh and its\n"
     "sidecar OUT.json (frames and source line of every instruction's action).\n"
     "  --model MODEL  the motion model (default: $MOTIONC_MODEL; one of them is required)\n"
-    "  --seed N       synthesis seed (default 1): same plan, scene, model and seed, same bytes\n"
+    "  --seed N       synthesis seed, 0 .. 2^31-1 (default 1): same plan, scene, model, seed: same bytes\n"
     "  --out-dir DIR  batch: DIR/NAME.bvh and DIR/NAME.json per plan NAME.wi (DIR is created)\n"
     "  -j N           batch: N plans at a time, each in its own process (default 1); a failed\n"
     "                 plan does not stop the others; a summary ends the run on stdout\n"
@@ -169,8 +169,8 @@ typedef struct {
     int parallel; /* -j; 0 = not given */
 } options;
 
-/* Shared option parsing: compile's options only when compile is set.  On
- * CLI_OK o->plans is malloc'd and env is filled except for the model. */
+/* Shared option parsing (after --help): compile's options only when compile
+ * is set.  On CLI_OK o->plans is malloc'd and env is filled except for the model. */
 static int parse_args(int argc, char **argv, const char *usage, int compile, options *o, compile_env *env)
 {
     memset(o, 0, sizeof *o);
@@ -179,39 +179,30 @@ static int parse_args(int argc, char **argv, const char *usage, int compile, opt
     o->mode = compile ? 0 : -1;
     o->plans = malloc((size_t)argc * sizeof *o->plans);
     if (!o->plans) return cli_usage_error(usage, "out of memory");
-    int rc = CLI_OK;
-    for (int i = 1; rc == CLI_OK && i < argc; i++) {
-        const char *a = argv[i];
-        int has_value = i + 1 < argc;
-        unsigned long long v = 0;
-        if (strcmp(a, "--scene") == 0 && has_value) {
-            env->scene_path = argv[++i];
-        } else if (compile && strcmp(a, "-o") == 0 && has_value) {
-            o->out_path = argv[++i];
-        } else if (compile && strcmp(a, "--out-dir") == 0 && has_value) {
-            o->out_dir = argv[++i];
-        } else if (compile && strcmp(a, "--model") == 0 && has_value) {
-            env->model_path = argv[++i];
-        } else if (compile && strcmp(a, "--seed") == 0 && has_value) {
-            if (cli_parse_uint(argv[++i], UINT64_MAX, &v)) rc = cli_usage_error(usage, "--seed takes an integer >= 0");
-            env->synth.seed = v;
-        } else if (compile && strncmp(a, "-j", 2) == 0 && (a[2] || has_value)) {
-            const char *n = a[2] ? a + 2 : argv[++i]; /* -j N or -jN, as make takes it */
-            if (cli_parse_uint(n, BATCH_MAX_PARALLEL, &v) || v < 1)
-                rc = cli_usage_error(usage, "-j takes an integer from 1 to %d", BATCH_MAX_PARALLEL);
-            o->parallel = (int)v;
-        } else if (compile && strncmp(a, "--emit=", 7) == 0) {
-            o->mode = -1;
-            for (size_t m = 0; m < sizeof emit_modes / sizeof emit_modes[0]; m++)
-                if (strcmp(a + 7, emit_modes[m].name) == 0) o->mode = (int)m;
-            if (o->mode < 0) rc = cli_usage_error(usage, "unknown --emit mode '%s'", a + 7);
-        } else if (a[0] == '-' && a[1]) {
-            rc = cli_usage_error(usage, "unknown or incomplete option '%s'", a);
-        } else {
-            o->plans[o->nplans++] = a;
-        }
+    const char *emit = NULL;
+    long seed = (long)env->synth.seed, parallel = 0;
+    const cli_option options[] = {
+        {"--scene", CLI_STRING, &env->scene_path, 0, 0}, /* check: this one only */
+        {"-o", CLI_STRING, &o->out_path, 0, 0},
+        {"--out-dir", CLI_STRING, &o->out_dir, 0, 0},
+        {"--model", CLI_STRING, &env->model_path, 0, 0},
+        {"--seed", CLI_INT, &seed, 0, 0x7fffffffL}, /* as motionc synth takes it */
+        {"-j", CLI_INT, &parallel, 1, BATCH_MAX_PARALLEL},
+        {"--emit", CLI_STRING, &emit, 0, 0},
+    };
+    int nplans, rc;
+    if (cli_parse_args(argc, argv, usage, options, compile ? (int)(sizeof options / sizeof options[0]) : 1, o->plans,
+                       argc, &nplans, &rc))
+        return rc;
+    o->nplans = (size_t)nplans;
+    o->parallel = (int)parallel;
+    env->synth.seed = (uint64_t)seed;
+    if (emit) {
+        o->mode = -1;
+        for (size_t m = 0; m < sizeof emit_modes / sizeof emit_modes[0]; m++)
+            if (strcmp(emit, emit_modes[m].name) == 0) o->mode = (int)m;
+        if (o->mode < 0) return cli_usage_error(usage, "unknown --emit mode '%s'", emit);
     }
-    if (rc != CLI_OK) return rc;
     if (!o->nplans) return cli_usage_error(usage, "no plan file");
     if (!compile && o->nplans > 1) return cli_usage_error(usage, "more than one plan file");
     if ((!compile || emit_modes[o->mode].needs_scene) && !env->scene_path)
@@ -308,8 +299,7 @@ static void print_summary(const options *o, const batch_job *jobs, double wall)
         failed += !b->ok;
     }
     printf("%zu plan%s: %zu ok, %d failed in %.2f s with -j%d\n", o->nplans, o->nplans == 1 ? "" : "s",
-           o->nplans - (size_t)failed, failed, wall,
-           o->parallel ? o->parallel : 1);
+           o->nplans - (size_t)failed, failed, wall, o->parallel ? o->parallel : 1);
     fflush(stdout);
 }
 

@@ -1,5 +1,4 @@
 /* motionc synth — synthesises the motion of a constraint IR plan: OUT.bvh and the OUT.json sidecar. */
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,7 +16,7 @@ static const char usage[] =
     "Synthesises the plan's motion on the model skeleton (cm, Y up, the model's frame rate) and writes\n"
     "OUT.bvh and, beside it, the sidecar OUT.json (per action its frames, primitives, labels, events and\n"
     "every constraint's target, achieved value and error).  Same plan, model and seed: same bytes.\n"
-    "  --seed N        seed of the initial-guess sampling (default 1)\n"
+    "  --seed N        seed of the initial-guess sampling, 0 .. 2^31-1 (default 1)\n"
     "  --sidecar PATH  where the sidecar goes (default: OUT with .json for .bvh)\n"
     "  --no-ik         no IK editing of keyframe residuals\n"
     "  --no-footlock   no foot locking (planted feet may slide)\n"
@@ -32,36 +31,30 @@ static int same_file(const char *a, const char *b)
 
 int cmd_synth(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
-    const char *ir_path = NULL, *model_path = NULL, *out = NULL, *side = NULL;
+    const char *model_path = NULL, *out = NULL, *side = NULL, *args[1];
+    long seed = SYNTH_DEFAULT_SEED;
+    int no_ik = 0, no_footlock = 0, verbose = 0, nargs, status;
+    const cli_option options[] = {
+        {"--model", CLI_STRING, &model_path, 0, 0},
+        {"-o", CLI_STRING, &out, 0, 0},
+        {"--sidecar", CLI_STRING, &side, 0, 0},
+        {"--seed", CLI_INT, &seed, 0, 0x7fffffffL},
+        {"--no-ik", CLI_FLAG, &no_ik, 0, 0},
+        {"--no-footlock", CLI_FLAG, &no_footlock, 0, 0},
+        {"-v", CLI_FLAG, &verbose, 0, 0},
+    };
+    if (cli_parse_args(argc, argv, usage, options, (int)(sizeof options / sizeof options[0]), args, 1, &nargs,
+                       &status))
+        return status;
+    if (nargs != 1 || !model_path || !out)
+        return cli_usage_error(usage, "IR.json, --model MODEL and -o OUT.bvh are required");
+    if (strcmp(out, "-") == 0 && !side) return cli_usage_error(usage, "-o - needs --sidecar PATH");
+    const char *ir_path = args[0];
     synth_options o;
     synth_options_default(&o);
-    int verbose = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        int has_value = i + 1 < argc;
-        if (strcmp(a, "--model") == 0 && has_value) model_path = argv[++i];
-        else if (strcmp(a, "-o") == 0 && has_value) out = argv[++i];
-        else if (strcmp(a, "--sidecar") == 0 && has_value) side = argv[++i];
-        else if (strcmp(a, "--seed") == 0 && has_value) {
-            char *end;
-            errno = 0;
-            unsigned long long v = strtoull(argv[++i], &end, 10);
-            if (end == argv[i] || *end || errno || argv[i][0] == '-')
-                return cli_usage_error(usage, "--seed takes a non-negative integer");
-            o.seed = v;
-        } else if (strcmp(a, "--no-ik") == 0) o.ik = 0;
-        else if (strcmp(a, "--no-footlock") == 0) o.footlock = 0;
-        else if (strcmp(a, "-v") == 0) verbose = 1;
-        else if (a[0] == '-' && a[1]) return cli_usage_error(usage, "unknown or incomplete option '%s'", a);
-        else if (!ir_path) ir_path = a;
-        else return cli_usage_error(usage, "unexpected argument '%s'", a);
-    }
-    if (!ir_path || !model_path || !out) return cli_usage_error(usage, "IR.json, --model MODEL and -o OUT.bvh are required");
-    if (strcmp(out, "-") == 0 && !side) return cli_usage_error(usage, "-o - needs --sidecar PATH");
+    o.seed = (uint64_t)seed;
+    o.ik = !no_ik;
+    o.footlock = !no_footlock;
     char *side_owned = side ? NULL : cli_sidecar_path(out);
     if (!side) side = side_owned;
     diag_sink d;

@@ -20,7 +20,13 @@
 
 #define NFEAT (3 * SEG_ROLE_COUNT) /* DTW features: body role joint positions, cm */
 #define WARP_STRICT_MIX 0.05
-#define TRAIN_MAX_SUBSTEPS 2 /* canonical frames per reference frame (decoded warp rates stay well above MODEL_WARP_MIN_RATE) */
+/* Canonical frames per reference frame.  Sampling a clip at the reference's
+ * frames drops the detail between them where the clip is slower (the instants a
+ * foot lands and stops), and decoding interpolates the canonical curve again:
+ * on the default walks, reconstructed training steps slid 9.5 % more than the
+ * capture with 1, 5.5 % with 2 (typical decoded warp rates 0.5 .. 1 clip frames
+ * per canonical frame stay above MODEL_WARP_MIN_RATE). */
+#define CANONICAL_SUBSTEPS 2
 #define CURVE_SUBSET 64 /* clips the error curves and the spatial component search use */
 
 /* One segment of one clip, root-normalised. */
@@ -295,7 +301,10 @@ static int param_weights(const skeleton *s, double *w, diag_sink *d)
 static void weigh_rows(const double *w, int ndims, double *rows, size_t nrows, int inverse)
 {
     for (size_t r = 0; r < nrows; r++)
-        for (int k = 0; k < ndims; k++) rows[r * ndims + k] = inverse ? rows[r * ndims + k] / w[k] : rows[r * ndims + k] * w[k];
+        for (int k = 0; k < ndims; k++) {
+            double *v = rows + r * ndims + k;
+            *v = inverse ? *v / w[k] : *v * w[k];
+        }
 }
 
 static int find_group(trainer *t, int action, seg_primitive prim, seg_hand hand, diag_sink *d)
@@ -701,26 +710,12 @@ static void upsample_rows(const double *a, int n, int dims, int steps, double *o
     for (int u = 0; u < (n - 1) * steps + 1; u++) interp_rows(a, n, dims, (double)u / steps, out + (size_t)u * dims);
 }
 
-/* Canonical frames per reference frame: two per frame of the longest clip.
- * Sampling a clip more coarsely than its own frames drops the detail between
- * them (the instants a foot lands and stops), and decoding samples the canonical
- * curve between its frames again: on the default walks, reconstructed training
- * steps slid 9 % more than the capture on the reference's frames, 6 % with one
- * canonical frame per clip frame, 2.6 % with two.  At most TRAIN_MAX_SUBSTEPS. */
-static int canonical_substeps(const group_data *gd, const train_clip *ref)
-{
-    int longest = 0;
-    for (int i = 0; i < gd->n; i++)
-        if (gd->clips[i]->nframes > longest) longest = gd->clips[i]->nframes;
-    int steps = 2 * ((longest - 2) / (ref->nframes - 1) + 1); /* 2 ceil((longest - 1) / (nframes - 1)) */
-    return steps < TRAIN_MAX_SUBSTEPS ? steps : TRAIN_MAX_SUBSTEPS;
-}
-
 /* DTW of every clip to the reference on the canonical timeline (the reference at
- * `steps` canonical frames per frame; clips at the same resolution, so that the
+ * CANONICAL_SUBSTEPS frames per frame; clips at the same resolution, so that the
  * path has sub-frame precision): warps, Z-transforms and aligned parameters. */
-static int align_clips(group_data *gd, const train_clip *ref, int steps, diag_sink *d)
+static int align_clips(group_data *gd, const train_clip *ref, diag_sink *d)
 {
+    const int steps = CANONICAL_SUBSTEPS;
     int N = gd->N, nd = gd->ndims, longest = 0;
     for (int i = 0; i < gd->n; i++)
         if (gd->clips[i]->nframes > longest) longest = gd->clips[i]->nframes;
@@ -1063,8 +1058,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     for (int i = 0; i < gd.n; i++) gd.clips[i] = &t->clips[g->clips[(int)((long)i * g->nclips / gd.n)]];
     int refi, rc = choose_reference(&gd, &refi, d);
     const train_clip *ref = rc ? NULL : gd.clips[refi];
-    int steps = ref ? canonical_substeps(&gd, ref) : 1;
-    int N = ref ? (ref->nframes - 1) * steps + 1 : 0, nd = gd.ndims;
+    int N = ref ? (ref->nframes - 1) * CANONICAL_SUBSTEPS + 1 : 0, nd = gd.ndims;
     gd.N = N;
     if (!rc) {
         gd.warp = malloc((size_t)gd.n * N * sizeof(double));
@@ -1072,7 +1066,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         gd.z = malloc((size_t)gd.n * (N - 1) * sizeof(double));
         if (!gd.warp || !gd.aligned || !gd.z) rc = diag_error(d, NULL, 0, 0, "out of memory");
     }
-    if (!rc) rc = align_clips(&gd, ref, steps, d);
+    if (!rc) rc = align_clips(&gd, ref, d);
     if (!rc) weigh_rows(t->weights, nd, gd.aligned, (size_t)gd.n * N, 0);
     /* basis counts from the error curves, on an evenly spread subset */
     int sub = gd.n < CURVE_SUBSET ? gd.n : CURVE_SUBSET;

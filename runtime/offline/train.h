@@ -52,8 +52,8 @@
  * origin, facing +Z) → banded DTW on the positions of the segmentation body
  * joints to the reference clip (the one with the least mean DTW cost per path
  * step to the others, chosen among at most TRAIN_REFERENCE_CANDIDATES evenly
- * spread clips), on a canonical timeline of up to 2 frames per reference frame
- * (twice as fine as the longest clip) → warp made strictly increasing and
+ * spread clips), on a canonical timeline of 2 frames per reference frame (DTW
+ * of the clips at the same resolution) → warp made strictly increasing and
  * stretched onto the whole clip → frame parameters (model.h) interpolated at
  * the warp, each joint's quaternion track continuous in time and on the
  * reference's hemisphere, weighted so that squared differences approximate the

@@ -47,7 +47,7 @@
 #define MODEL_MAX_LABELS 8
 #define MODEL_FPS 30.0
 /* Bounds on the warp increments at decode (clip frames per canonical frame;
- * training puts up to 2 canonical frames on a reference frame, so typical rates
+ * training puts 2 canonical frames on a reference frame, so typical rates
  * are 0.5 .. 1): latent vectors far outside the training data could otherwise
  * explode or freeze time. */
 #define MODEL_WARP_MIN_RATE 0.2

@@ -2,8 +2,8 @@
 #include "runtime/synth/synth.h"
 
 #include <limits.h>
-#include <stdint.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -40,12 +40,8 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static double wrap_angle(double a)
-{
-    while (a > GEOM_PI) a -= 2 * GEOM_PI;
-    while (a < -GEOM_PI) a += 2 * GEOM_PI;
-    return a;
-}
+/* The angle in [-pi, pi]. */
+static double wrap_angle(double a) { return remainder(a, 2 * GEOM_PI); }
 
 /* Facing of a rotation: where it turns +Z, as an angle about +Y from +Z toward +X. */
 static double heading_of(quat q)
@@ -223,6 +219,9 @@ typedef struct {
     unsigned mask;
     double sigma;
     double *mean, *M; /* params at the label's canonical time */
+    double u;         /* that time */
+    int has_time;
+    double frame;     /* the clip frame (from the primitive's start) the label should fall on */
 } key_term;
 
 /* One primitive's optimisation problem (a step or a reach). */
@@ -339,8 +338,26 @@ static int problem_add_key(prim_problem *pp, int joint, ir_point target, double 
     k->target = target.p;
     k->mask = target.mask;
     k->sigma = sigma;
+    k->u = u;
     lin_at(pp->c, pp->prim, u, k->mean, k->M);
     return 0;
+}
+
+/* The clip frame (not rounded) canonical time u falls on for latent x: the
+ * warp t(u) as model_decode builds it, scaled to the whole frame count. */
+static double warp_frame(synth_ctx *c, int prim, const double *x, double u)
+{
+    const model_primitive *p = &c->m->prims[prim];
+    double t = 0, at_u = 0;
+    int u0 = (int)floor(u);
+    if (u0 >= p->nframes - 1) u0 = p->nframes - 2;
+    for (int k = 1; k < p->nframes; k++) {
+        double rate = warp_rate(c, prim, x, k);
+        if (k == u0 + 1) at_u = t + (u - u0) * rate;
+        t += rate;
+    }
+    double n = (double)lround(t) + 1;
+    return at_u * (n - 1) / t;
 }
 
 static int res_seam(void *user, const double *const *params, double *r, double **jac);
@@ -539,13 +556,11 @@ static double prim_turn_grad(const prim_problem *pp, const double *s, double *gr
     for (int j = 0; j < pp->dim; j++) grad[j] = 0;
     for (int f = 0; f < c->nfacing_params; f++) {
         int i = c->facing_params[f];
-        double keep = q[i], h = 1e-6;
+        /* forward differences: the map is smooth and the quaternion entries are O(1) */
+        double keep = q[i], h = 1e-7;
         q[i] = keep + h;
-        double up = params_facing(pp, q);
-        q[i] = keep - h;
-        double dn = params_facing(pp, q);
+        double dq = wrap_angle(params_facing(pp, q) - t) / h;
         q[i] = keep;
-        double dq = wrap_angle(up - dn) / (2 * h);
         const double *row = pp->M1 + (size_t)i * nsp;
         for (int j = 0; j < nsp; j++) grad[j] += dq * row[j];
     }
@@ -675,7 +690,10 @@ static int res_keys(void *user, const double *const *params, double *r, double *
         const key_term *k = &pp->keys[i];
         vec3 p = key_position(pp, k, params[0]);
         for (int a = 0; a < 3; a++)
-            r[3 * i + a] = (k->mask & (1u << a)) ? (vec3_get(p, a) - vec3_get(k->target, a)) / k->sigma : 0.0;
+            r[4 * i + a] = (k->mask & (1u << a)) ? (vec3_get(p, a) - vec3_get(k->target, a)) / k->sigma : 0.0;
+        r[4 * i + 3] = k->has_time
+                           ? (warp_frame(pp->c, pp->prim, params[0], k->u) - k->frame) / SYNTH_SIGMA_TIME_FRAMES
+                           : 0.0;
     }
     return 0;
 }
@@ -684,7 +702,7 @@ static int res_keys(void *user, const double *const *params, double *r, double *
 /* The objective with a known GMM log density of s (NAN: compute it). */
 static double problem_cost_ll(const prim_problem *pp, const double *s, double ll)
 {
-    double r[3 * MAX_KEYS + 2], cost = 0;
+    double r[4 * MAX_KEYS + 2], cost = 0;
     const double *pv[1] = {s};
     if (pp->has_pos) {
         res_pos((void *)pp, pv, r, NULL);
@@ -696,7 +714,7 @@ static double problem_cost_ll(const prim_problem *pp, const double *s, double ll
     }
     if (pp->nkeys) {
         res_keys((void *)pp, pv, r, NULL);
-        for (int i = 0; i < 3 * pp->nkeys; i++) cost += r[i] * r[i];
+        for (int i = 0; i < 4 * pp->nkeys; i++) cost += r[i] * r[i];
     }
     const gmm *g = &pp->c->m->prims[pp->prim].density;
     if (isnan(ll)) ll = gmm_log_density(g, s, pp->c->gmm_scratch);
@@ -812,7 +830,7 @@ static int problem_refine(prim_problem *pp, double *x, double *cost)
         if (solver_add_residual(sp, &rs) < 0) rc = -1;
     }
     if (!rc && pp->nkeys) {
-        rs.nresiduals = 3 * pp->nkeys, rs.fn = res_keys, rs.analytic_jacobian = 0;
+        rs.nresiduals = 4 * pp->nkeys, rs.fn = res_keys, rs.analytic_jacobian = 0;
         if (solver_add_residual(sp, &rs) < 0) rc = -1;
     }
     if (!rc && pp->has_seam) {
@@ -1148,7 +1166,7 @@ static void plan_step_free(plan_step *s)
 }
 
 /* Sets up one step option from a state, with its initial guess (problem_refine finishes it). */
-static int solve_step(synth_ctx *c, int prim, vec3 anchor, double heading, const seam_state *seam, double tx,
+static int guess_step(synth_ctx *c, int prim, vec3 anchor, double heading, const seam_state *seam, double tx,
                       double tz, double tface, double sigma, plan_step *out, double *cost)
 {
     memset(out, 0, sizeof *out);
@@ -1280,6 +1298,9 @@ static void window_optimise(synth_ctx *c, plan_step *steps, int n)
         solver_options so;
         solver_options_default(&so);
         so.max_iterations = c->o->max_iterations;
+        so.function_tolerance = 1e-7;
+        so.parameter_tolerance = 1e-7;
+        so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY;
         solver_result res;
         if (kept && solver_solve(sp, &so, &res)) {
             for (int i = 0; i < n; i++) memcpy(steps[i].x, keep[i], (size_t)steps[i].pp.dim * sizeof(double));
@@ -1299,13 +1320,16 @@ static const ir_constraint *find_trajectory(const synth_ctx *c, const ir_action 
     return NULL;
 }
 
-static int run_trajectory(synth_ctx *c, action_run *ar)
+/* Follows a hips floor path with the primitives of set, from the current state.
+ * end_face (radians) is the facing at the path's end (NAN: the path's
+ * direction there); keep_facing holds it on every step (sidesteps) instead of
+ * following the path's direction. */
+static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const ir_point *points, int npoints,
+                       double end_face_in, int keep_facing)
 {
     const ir_action *a = ar->a;
-    const ir_constraint *tc = find_trajectory(c, a);
-    prim_set set;
-    prims_for_action(c->m, a, &set);
-    path pa = {(int)tc->traj.npoints, tc->traj.points, NULL, 0};
+    prim_set set = *setp;
+    path pa = {npoints, points, NULL, 0};
     pa.arc = malloc((size_t)pa.n * sizeof *pa.arc);
     if (!pa.arc) return diag_error(c->d, NULL, 0, 0, "out of memory");
     pa.arc[0] = 0;
@@ -1314,7 +1338,7 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
     pa.length = pa.arc[pa.n - 1];
     double end_tangent;
     vec3 end = path_at(&pa, pa.length, &end_tangent);
-    double end_face = tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : end_tangent;
+    double end_face = isfinite(end_face_in) ? end_face_in : end_tangent;
     int has_end_prims = set_has_type(c->m, &set, MODEL_PRIM_END);
     double min_step = HUGE_VAL;
     for (int i = 0; i < set.n; i++) {
@@ -1369,10 +1393,11 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
                     double s = arc + step > pa.length ? pa.length : arc + step;
                     vec3 q = path_at(&pa, s, &tface);
                     tx = q.x, tz = q.z;
+                    if (keep_facing) tface = end_face;
                     if (!isfinite(tface)) tface = heading;
                 }
                 const seam_state *ss = (nsteps > 0 || c->out.n > 0) ? &seams[nsteps] : NULL;
-                if (solve_step(c, opt.idx[i], pos, heading, ss, tx, tz, tface,
+                if (guess_step(c, opt.idx[i], pos, heading, ss, tx, tz, tface,
                                final ? SYNTH_SIGMA_END_CM : SYNTH_SIGMA_STEP_CM, &cands[ncand], &costs[ncand])) {
                     rc = -1;
                     break;
@@ -1432,9 +1457,39 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
     return rc;
 }
 
+static int run_trajectory(synth_ctx *c, action_run *ar)
+{
+    const ir_constraint *tc = find_trajectory(c, ar->a);
+    prim_set set;
+    prims_for_action(c->m, ar->a, &set);
+    return follow_path(c, ar, &set, tc->traj.points, (int)tc->traj.npoints,
+                       tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : NAN, 0);
+}
+
+/* The model's sidestep primitive toward a side ("walk_sidestepLeft"), or -1. */
+static int sidestep_prim(const motion_model *m, ir_side side)
+{
+    return model_find(m, side == IR_SIDE_LEFT ? "walk_sidestepLeft" : "walk_sidestepRight");
+}
+
+/* Sidesteps: the hips move distance_cm to the left or right of the facing, which stays. */
+static int run_sidestep(synth_ctx *c, action_run *ar)
+{
+    const ir_params *pr = &ar->a->params;
+    prim_set set = {1, {sidestep_prim(c->m, pr->direction)}};
+    /* facing a looks along (sin a, 0, cos a); its left is a + 90 degrees */
+    double side = pr->direction == IR_SIDE_LEFT ? 0.5 * GEOM_PI : -0.5 * GEOM_PI;
+    vec3 dir = vec3_make(sin(c->heading + side), 0, cos(c->heading + side));
+    ir_point pts[2] = {ir_point_floor(c->pos.x, c->pos.z),
+                       ir_point_floor(c->pos.x + pr->distance_cm * dir.x, c->pos.z + pr->distance_cm * dir.z)};
+    return follow_path(c, ar, &set, pts, 2, c->heading, 1);
+}
+
 /* ---------------------------------------------------------------- keyframes */
 
-static int hand_chain(synth_ctx *c, int joint, ik_chain *chain)
+/* The joints IK may move for a keyframe joint: the arm (with stiff spine helpers)
+ * for a hand, neck and head for the head; -1 for other joints (left to the latent). */
+static int ik_chain_for(synth_ctx *c, int joint, ik_chain *chain)
 {
     int left = ir_joint_lookup(&c->m->skel, "LeftHand"), right = ir_joint_lookup(&c->m->skel, "RightHand");
     int head = ir_joint_lookup(&c->m->skel, "Head");
@@ -1465,7 +1520,7 @@ static int edit_keys(synth_ctx *c, const placed_key *keys, int nkeys)
         const ir_keyframe *k = &keys[i].con->key;
         ik_constraint *ic = &cons[n];
         memset(ic, 0, sizeof *ic);
-        if (hand_chain(c, keys[i].con->joint_index, &ic->chain)) continue;
+        if (ik_chain_for(c, keys[i].con->joint_index, &ic->chain)) continue;
         ic->first = ic->last = keys[i].frame;
         ic->target.joint = keys[i].con->joint_index;
         if (k->position.mask == IR_AXIS_ALL) {
@@ -1529,6 +1584,13 @@ static int run_keyframes(synth_ctx *c, action_run *ar)
                 if (li < 0 || done[k]) continue;
                 rc = problem_add_key(&pp, con->joint_index, con->key.position, p->labels[li].time,
                                      SYNTH_SIGMA_KEY_CM);
+                if (!rc && con->key.has_time) {
+                    /* seconds from the action's start (the frame it joins at) to frames from this primitive's */
+                    int start = ar->first_frame > 0 ? ar->first_frame - 1 : 0, base = c->out.n > 0 ? c->out.n - 1 : 0;
+                    key_term *kt = &pp.keys[pp.nkeys - 1];
+                    kt->has_time = 1;
+                    kt->frame = con->key.time_s * c->m->fps - (base - start);
+                }
             }
             double *x = rc ? NULL : malloc((size_t)pp.dim * sizeof *x);
             double cost;
@@ -1690,14 +1752,13 @@ static int check_keyframes(const motion_model *m, const ir_plan *plan, const ir_
         } else {
             /* parts of a keyframe the runtime does not enforce yet: say so instead of dropping them silently */
             const ir_keyframe *k = &con->key;
-            const char *part = k->has_time ? "time_s" : k->has_direction ? "direction" : k->has_approach ? "approach" : NULL;
-            ir_loc at = k->has_time ? k->time_loc : k->has_direction ? k->direction_loc : k->approach_loc;
+            const char *part = k->has_direction ? "direction" : k->has_approach ? "approach" : NULL;
+            ir_loc at = k->has_direction ? k->direction_loc : k->approach_loc;
             if (part) {
                 ir_loc l = at.line ? at : a->loc;
                 diag_add(d, DIAG_WARNING, plan->name, l.line, l.col,
-                         "keyframe %s is not enforced yet (the label keeps the primitive's timing and the joint "
-                         "only its position%s)",
-                         part, k->has_orientation ? " and orientation" : "");
+                         "keyframe %s is not enforced yet (the joint gets only its position%s)", part,
+                         k->has_orientation ? " and orientation" : "");
             }
         }
     }
@@ -1708,6 +1769,16 @@ static int check_keyframes(const motion_model *m, const ir_plan *plan, const ir_
             rc = act_error(plan, a, a->events[i].loc, d, msg);
         }
     return rc;
+}
+
+static int check_sidestep(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d)
+{
+    const ir_params *pr = &a->params;
+    if (!(pr->present & IR_PARAM_DIRECTION) || pr->direction == IR_SIDE_NONE || !(pr->present & IR_PARAM_DISTANCE))
+        return act_error(plan, a, a->loc, d, "sidestep needs params.direction (left or right) and params.distance_cm");
+    if (sidestep_prim(m, pr->direction) < 0) return no_primitive(plan, a, d);
+    if (a->nconstraints) return act_error(plan, a, a->loc, d, "sidestep takes no constraints (its params say where)");
+    return 0;
 }
 
 static int check_wait(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d)
@@ -1727,6 +1798,7 @@ static const struct {
     {IR_CARRY, check_trajectory, run_trajectory},
     {IR_PICK, check_keyframes, run_keyframes},
     {IR_PLACE, check_keyframes, run_keyframes},
+    {IR_SIDESTEP, check_sidestep, run_sidestep},
     {IR_WAIT, check_wait, run_wait},
 };
 

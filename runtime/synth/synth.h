@@ -30,11 +30,17 @@
  *     canonical time, so the warp does not matter); after the last action and
  *     the foot locking, IK editing (ik.h, with joint limits) removes what the
  *     model could not reach, blended in and out smoothly.  Attach/detach
- *     events get the frames of their labels.  Keyframe time_s, direction and
- *     approach are not enforced yet (a warning says so); targets still missed
- *     by more than SYNTH_KEY_WARN_CM after IK are warnings too.
+ *     events get the frames of their labels.  A keyframe's time_s pulls the
+ *     label's frame there through the temporal latent (residual in frames over
+ *     SYNTH_SIGMA_TIME_FRAMES; the primitives before it in the action keep
+ *     theirs).  Keyframe direction and approach are not enforced yet (a
+ *     warning says so); targets still missed by more than SYNTH_KEY_WARN_CM
+ *     after IK are warnings too.
+ *   - sidestep: the same path following with the model's walk_sidestepLeft /
+ *     walk_sidestepRight steps toward a point params.distance_cm to that side,
+ *     the facing held on every step.
  *   - wait holds the last pose (a composed primitive "hold").
- *   Other actions (insert, screw, transfer, look_at, turn, sidestep) and
+ *   Other actions (insert, screw, transfer, look_at, turn) and
  *   actions whose primitives the model lacks are refused by synth_check with
  *   "the model has no primitive for ACTION"; composing them is per action in
  *   synth.c's dispatch table.
@@ -98,6 +104,7 @@
 #define SYNTH_SIGMA_STEP_CM 4.0
 #define SYNTH_SIGMA_END_CM 0.5
 #define SYNTH_SIGMA_KEY_CM 2.0
+#define SYNTH_SIGMA_TIME_FRAMES 1.0
 #define SYNTH_FACING_CM_PER_RAD 60.0
 #define SYNTH_W_NATURAL 1.0
 #define SYNTH_SIGMA_SEAM_CM 4.0

@@ -142,9 +142,13 @@ int main(void)
            frames, seconds, seconds > 0 ? frames / seconds : 0.0, prims ? 1e3 * seconds / prims : 0.0,
            1e3 * worst_prim);
     printf("hips at path end: worst %.2f cm (goal <= 5)\n", worst_hips);
-    if (nhand)
-        printf("hand keyframes: %d, median %.3f cm, max %.3f cm (goals 1 and 2)\n", nhand, hand[nhand / 2],
-               hand[nhand - 1]);
+    if (nhand) {
+        double median = nhand % 2 ? hand[nhand / 2] : 0.5 * (hand[nhand / 2 - 1] + hand[nhand / 2]);
+        printf("hand keyframes: %d, median %.3f cm, max %.3f cm (goals 1 and 2 inside the reach envelope):", nhand,
+               median, hand[nhand - 1]);
+        for (int i = 0; i < nhand && i < 16; i++) printf(" %.2f", hand[i]);
+        printf("\n");
+    }
     printf("steps below their GMM's 5th percentile log-likelihood: %d of %d\n", low_ll, prims);
     printf("capture foot slide (walk_normal_001): %.2f cm/s\n", cap_slide);
     free(p5);

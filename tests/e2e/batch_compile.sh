@@ -96,7 +96,7 @@ put it on the parts tray.
 walk to the door.
 EOF
 
-# runs a batch of the cell plans: batch OUT_DIR -jN  (stdout/stderr to OUT_DIR.out/.err)
+# runs a batch of the cell plans: batch OUT_DIR [OPTION...]  (stdout/stderr to OUT_DIR.out/.err)
 batch() {
   local out=$1; shift
   set +e
@@ -107,9 +107,9 @@ batch() {
   cat "$out.out" "$out.err"
   [ "$rc" = 1 ] || fail "batch $* exited $rc, want 1 (two plans fail)"
 }
-batch "$WORK/j1a" -j1
+batch "$WORK/j1a" -j 1
 batch "$WORK/j2a" -j 2
-batch "$WORK/j2b" -j2
+batch "$WORK/j2b" -j=2
 batch "$WORK/j1b"
 
 # the failures were reported at their lines and did not stop the others
@@ -124,7 +124,7 @@ for name in carry moon; do
   [ ! -e "$WORK/j1a/$name.bvh" ] && [ ! -e "$WORK/j1a/$name.json" ] || fail "$name: failed plan left output"
 done
 grep -q "^5 plans: 3 ok, 2 failed in [0-9.]* s with -j1$" "$WORK/j1a.out" || fail "summary total"
-grep -q "with -j2$" "$WORK/j2a.out" || fail "summary of -j 2"
+grep -q "with -j2$" "$WORK/j2a.out" || fail "summary of -j 2 (printed -j2)"
 # frames and duration agree with the sidecar and the BVH
 frames=$(sed -n 's/^  "frames": \([0-9]*\),$/\1/p' "$WORK/j1a/shelf.json")
 grep -q "^Frames: $frames$" "$WORK/j1a/shelf.bvh" || fail "sidecar frames $frames do not match the BVH"
@@ -155,7 +155,7 @@ grep -q '^  "seed": 1,$' "$WORK/single.json" || fail "default seed is not 1"
 
 # the screwing station, twice
 for run in a b; do
-  "$MOTIONC" compile "$station"/*.wi --scene "$WORK/screw-station.db" --model "$model" --out-dir "$WORK/st$run" -j2 \
+  "$MOTIONC" compile "$station"/*.wi --scene "$WORK/screw-station.db" --model "$model" --out-dir "$WORK/st$run" -j 2 \
     > "$WORK/st$run.out"
 done
 cat "$WORK/sta.out"
@@ -186,7 +186,7 @@ grep -q "would both write $WORK/u/aisle.bvh" "$WORK/err.txt" || fail "name clash
 many=$WORK/many
 mkdir -p "$many"
 for i in $(seq 1 30); do cp "$cell/shelf.wi" "$many/p$i.wi"; done
-"$MOTIONC" compile "$many"/*.wi "${scene[@]}" --model "$model" --out-dir "$WORK/int" -j2 > /dev/null 2> "$WORK/int.err" &
+"$MOTIONC" compile "$many"/*.wi "${scene[@]}" --model "$model" --out-dir "$WORK/int" -j 2 > /dev/null 2> "$WORK/int.err" &
 pid=$!
 for _ in $(seq 1 600); do  # until the first plan is published: mid-batch
   ls "$WORK"/int/*.json > /dev/null 2>&1 && break

@@ -139,6 +139,30 @@ static void test_signs_and_determinism(void **state)
     pca_free(&c);
 }
 
+/* Truncating a full fit to the planted rank gives the 95 % fit's components and variance share. */
+static void test_truncate_matches_fraction_fit(void **state)
+{
+    (void)state;
+    static double x[N * D], q[R * D];
+    planted_data(x, q, 0.01);
+    pca_model full, part;
+    assert_int_equal(pca_fit(&full, x, N, D, 1.0, NULL), 0);
+    assert_int_equal(pca_fit(&part, x, N, D, PCA_DEFAULT_FRACTION, NULL), 0);
+    assert_true(full.ncomp > R);
+    pca_truncate(&full, 0); /* out of range: unchanged */
+    assert_true(full.ncomp > R);
+    pca_truncate(&full, R);
+    assert_int_equal(full.ncomp, R);
+    assert_true(fabs(full.explained - part.explained) < 1e-12);
+    assert_memory_equal(full.components, part.components, (size_t)R * D * sizeof(double));
+    double z[D];
+    for (int k = 0; k < D; k++) z[k] = 99;
+    pca_project(&full, x, z); /* writes the ncomp kept coordinates only */
+    assert_true(z[R - 1] != 99 && z[R] == 99);
+    pca_free(&full);
+    pca_free(&part);
+}
+
 static void test_rejects_bad_input(void **state)
 {
     (void)state;
@@ -159,6 +183,7 @@ int main(void)
         cmocka_unit_test(test_recovers_subspace),
         cmocka_unit_test(test_full_fraction_is_exact),
         cmocka_unit_test(test_signs_and_determinism),
+        cmocka_unit_test(test_truncate_matches_fraction_fit),
         cmocka_unit_test(test_rejects_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

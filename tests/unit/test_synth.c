@@ -475,6 +475,14 @@ static void test_bad_plans_are_refused(void **state)
     ir_add_keyframe(a, "Hand_L", "contact", ir_point_xyz(vec3_make(0, 140, 60)));
     expect_refused(&p, "the model has no primitive for pick with the hand left");
     ir_free(&p);
+    /* the test model has no sidesteps; a sidestep without a side is refused first */
+    ir_plan_init(&p, "code");
+    a = ir_add_action(&p, IR_SIDESTEP);
+    a->params.present = IR_PARAM_DISTANCE | IR_PARAM_DIRECTION;
+    a->params.distance_cm = 40;
+    a->params.direction = IR_SIDE_LEFT;
+    expect_refused(&p, "the model has no primitive for sidestep");
+    ir_free(&p);
     /* a label no primitive of the action has */
     ir_plan_init(&p, "code");
     a = ir_add_action(&p, IR_PICK);

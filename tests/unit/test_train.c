@@ -31,7 +31,8 @@ static void manifest_paths(char *root, size_t rootlen, char *map, size_t maplen)
     else snprintf(root, rootlen, "%s/%s", cwd, mocap);
 }
 
-static void write_manifest(const char *path, const char *extra_sources)
+/* Writes the small manifest, extra_sources appended; returns the line number the extra part starts on. */
+static int write_manifest(const char *path, const char *extra_sources)
 {
     char root[PATH_MAX + 64], map[PATH_MAX + 64];
     manifest_paths(root, sizeof root, map, sizeof map);
@@ -57,6 +58,10 @@ static void write_manifest(const char *path, const char *extra_sources)
              "%s",
              root, map, extra_sources ? extra_sources : "");
     test_write_file(path, text);
+    int line = 1;
+    for (const char *c = text; *c && (!extra_sources || c < text + strlen(text) - strlen(extra_sources)); c++)
+        line += *c == '\n';
+    return line;
 }
 
 static char *read_bytes(const char *path, size_t *len)
@@ -331,8 +336,9 @@ static void test_bad_data_gives_clear_error_and_no_model(void **state)
     write_manifest(mf, "source none\n  format bvh\n  files nowhere/*.bvh\n  action walk\n");
     expect_train_error(mf, "no file matches");
     /* a manifest mistake names its line */
-    write_manifest(mf, "source odd\n  format fbx\n");
-    expect_train_error(mf, "broken.train:23");
+    char where[64];
+    snprintf(where, sizeof where, "broken.train:%d", write_manifest(mf, "source odd\n  format fbx\n") + 1);
+    expect_train_error(mf, where);
 }
 
 int main(void)
