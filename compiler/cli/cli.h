@@ -68,7 +68,6 @@ int cmd_convert(int argc, char **argv);
 int cmd_kb(int argc, char **argv);
 int cmd_check(int argc, char **argv);
 int cmd_compile(int argc, char **argv);
-int cmd_parse(int argc, char **argv);
 int cmd_train(int argc, char **argv);
 int cmd_model_info(int argc, char **argv);
 int cmd_sample(int argc, char **argv);

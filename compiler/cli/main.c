@@ -10,7 +10,6 @@ static const cli_command commands[] = {
     {"kb", "build a scene knowledge base from scene SQL", cmd_kb},
     {"check", "parse a plan and resolve it against a scene", cmd_check},
     {"compile", "compile plans to motion (BVH + sidecar); batches with -j; --emit=tokens|ast|ir", cmd_compile},
-    {"parse", "syntax-check a plan; --emit=tokens|ast prints them", cmd_parse},
     {"train", "build the statistical motion model from a training manifest", cmd_train},
     {"model-info", "per-primitive statistics of a model (samples, latent dim, AIC, K, loglik)", cmd_model_info},
     {"sample", "draw and decode motions of one primitive to BVH", cmd_sample},
