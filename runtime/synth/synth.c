@@ -344,20 +344,16 @@ static int problem_add_key(prim_problem *pp, int joint, ir_point target, double 
 }
 
 /* The clip frame (not rounded) canonical time u falls on for latent x: the
- * warp t(u) as model_decode builds it, scaled to the whole frame count. */
+ * warp t(u) as model_decode builds it, without its rescaling to a whole frame
+ * count (within half a frame; keeping the function smooth for the solver). */
 static double warp_frame(synth_ctx *c, int prim, const double *x, double u)
 {
     const model_primitive *p = &c->m->prims[prim];
-    double t = 0, at_u = 0;
     int u0 = (int)floor(u);
     if (u0 >= p->nframes - 1) u0 = p->nframes - 2;
-    for (int k = 1; k < p->nframes; k++) {
-        double rate = warp_rate(c, prim, x, k);
-        if (k == u0 + 1) at_u = t + (u - u0) * rate;
-        t += rate;
-    }
-    double n = (double)lround(t) + 1;
-    return at_u * (n - 1) / t;
+    double t = 0;
+    for (int k = 1; k <= u0; k++) t += warp_rate(c, prim, x, k);
+    return t + (u - u0) * warp_rate(c, prim, x, u0 + 1);
 }
 
 static int res_seam(void *user, const double *const *params, double *r, double **jac);

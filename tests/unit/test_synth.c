@@ -211,6 +211,22 @@ static void test_pick_reaches_hand_target(void **state)
     assert_int_equal(a->nprims, 2);
     assert_string_equal(a->prims[0].name, "pickRight_reach");
     assert_int_equal(a->prims[1].origin, SIDECAR_CAPTURED);
+    /* the same pick with the contact 5 frames later than the model's own timing */
+    int natural = a->constraints[0].frame, want = natural + 5;
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+    char *cut = strstr(json, "]}],\n");
+    assert_non_null(cut);
+    char timed[1200];
+    snprintf(timed, sizeof timed, "%.*s], \"time_s\": %.6f}]%s", (int)(cut - json), json, want / model.fps, cut + 3);
+    parse_plan(timed, &p);
+    run_plan(&p, 1, &mo, &sc);
+    a = &sc.actions[0];
+    printf("contact at frame %d for time_s %.3f (frame %d; untimed %d), %.3f cm off\n", a->constraints[0].frame,
+           want / model.fps, want, natural, a->constraints[0].error_cm);
+    assert_true(abs(a->constraints[0].frame - want) <= 1);
+    assert_true(a->constraints[0].error_cm <= 2.0);
     motion_free(&mo);
     sidecar_free(&sc);
     ir_free(&p);
