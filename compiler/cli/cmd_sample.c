@@ -28,7 +28,7 @@ static int sample_to_file(const motion_model *m, int prim, long n, unsigned long
     rng_seed(&r, seed);
     long total = 0;
     for (long i = 0; i < n; i++) {
-        gmm_sample(&p->density, &r, x + (size_t)i * dim, NULL);
+        gmm_sample_typical(&p->density, &r, x + (size_t)i * dim, NULL);
         total += model_decode_nframes(dec, prim, x + (size_t)i * dim);
     }
     motion mo;

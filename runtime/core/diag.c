@@ -22,6 +22,7 @@ static char *dup_or_null(const char *t) { return t ? strdup(t) : NULL; }
 static int diag_vadd(diag_sink *s, diag_level level, const char *file, int line, int col,
                      const char *fmt, va_list ap)
 {
+    if (!s) return level == DIAG_ERROR ? -1 : 0; /* a NULL sink discards */
     if (level == DIAG_ERROR) s->errors++;
     if (level == DIAG_WARNING) s->warnings++;
     int rc = level == DIAG_ERROR ? -1 : 0;
@@ -65,7 +66,7 @@ int diag_error(diag_sink *s, const char *file, int line, int col, const char *fm
 
 void diag_attach_source(diag_sink *s, const char *line_start, size_t line_len, int span)
 {
-    if (!s->count || !line_start) return;
+    if (!s || !s->count || !line_start) return;
     diag *d = &s->items[s->count - 1];
     free(d->source_line);
     d->source_line = strndup(line_start, line_len);

@@ -33,7 +33,8 @@ void diag_sink_init(diag_sink *s);
 void diag_sink_free(diag_sink *s);
 
 /* Adds a diagnostic (printf-style message). Returns -1 for errors, 0 otherwise,
- * so readers can write `return diag_error(...)`. */
+ * so readers can write `return diag_error(...)`.  A NULL sink discards (for
+ * callers that only need the return value). */
 int diag_add(diag_sink *s, diag_level level, const char *file, int line, int col,
              const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 int diag_error(diag_sink *s, const char *file, int line, int col, const char *fmt, ...)

@@ -120,25 +120,52 @@ double gmm_log_density_grad(const gmm *g, const double *x, double *grad, double 
     return lp;
 }
 
-void gmm_sample(const gmm *g, rng *r, double *x, int *component)
+static int pick_component(const gmm *g, rng *r)
 {
-    const int k = g->k, d = g->d;
     double u = rng_uniform(r), acc = 0;
-    int c = k - 1; /* the last one absorbs the rounding of the weight sum */
-    for (int i = 0; i < k - 1; i++) {
+    for (int i = 0; i < g->k - 1; i++) {
         acc += g->weights[i];
-        if (u < acc) {
-            c = i;
-            break;
-        }
+        if (u < acc) return i;
     }
+    return g->k - 1; /* the last one absorbs the rounding of the weight sum */
+}
+
+/* x <- mu_c + L_c z in place: row i reads z_0..z_i, which rows below i have not overwritten. */
+static void colour_draw(const gmm *g, int c, double *x)
+{
+    const int d = g->d;
     const double *l = g->chol + (size_t)c * d * d, *mu = g->means + (size_t)c * d;
-    rng_normal_fill(r, x, (size_t)d);
-    /* x <- mu + L z in place: row i reads z_0..z_i, which rows below i have not overwritten. */
     for (int i = d - 1; i >= 0; i--) {
         double s = mu[i];
         for (int j = 0; j <= i; j++) s += l[(size_t)i * d + j] * x[j];
         x[i] = s;
     }
+}
+
+void gmm_sample(const gmm *g, rng *r, double *x, int *component)
+{
+    int c = pick_component(g, r);
+    rng_normal_fill(r, x, (size_t)g->d);
+    colour_draw(g, c, x);
+    if (component) *component = c;
+}
+
+void gmm_sample_typical(const gmm *g, rng *r, double *x, int *component)
+{
+    int c = pick_component(g, r);
+    /* about half of all draws qualify: 64 tries fail with probability ~1e-19,
+     * and the last draw is then scaled onto the boundary */
+    double r2 = 0;
+    for (int attempt = 0; attempt < 64; attempt++) {
+        rng_normal_fill(r, x, (size_t)g->d);
+        r2 = 0;
+        for (int i = 0; i < g->d; i++) r2 += x[i] * x[i];
+        if (r2 <= g->d) break;
+    }
+    if (r2 > g->d) {
+        double s = sqrt(g->d / r2);
+        for (int i = 0; i < g->d; i++) x[i] *= s;
+    }
+    colour_draw(g, c, x);
     if (component) *component = c;
 }

@@ -41,5 +41,10 @@ double gmm_log_density_grad(const gmm *g, const double *x, double *grad, double 
 void gmm_residual(const gmm *g, int c, const double *x, double *r);
 /* Draws x[d] (and, if component is not NULL, the component it came from). */
 void gmm_sample(const gmm *g, rng *r, double *x, int *component);
+/* The same, restricted to the component's typical region: the whitened draw z
+ * (x = mu + L z) is redrawn until |z|^2 <= d, the mean squared radius of a
+ * d-dimensional Gaussian.  Tail samples extrapolate beyond what the training
+ * clips show (feet slide, poses drift); this keeps sampled motions within it. */
+void gmm_sample_typical(const gmm *g, rng *r, double *x, int *component);
 
 #endif

@@ -491,6 +491,7 @@ static int load_tree(store *s, model_primitive *p, int i, int nnodes)
         nd->nchildren = sqlite3_column_int(st, 2);
         nd->first_sample = sqlite3_column_int(st, 3);
         nd->nsamples = sqlite3_column_int(st, 4);
+        if (nd->nchildren > t->max_children) t->max_children = nd->nchildren; /* as the builder sets it */
         rc = column_doubles(s, st, 5, t->means + (size_t)n * dim, (size_t)dim, "tree mean");
         n++;
     }

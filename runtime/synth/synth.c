@@ -759,11 +759,7 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
     double best = problem_cost(pp, x);
     int beam = c->o->beam > 0 ? c->o->beam : 1;
     cluster_candidate *cand = malloc((size_t)beam * sizeof *cand);
-    /* a loaded tree need not carry max_children (validation ran on a copy): size the scratch from the nodes */
-    cluster_tree sized = p->tree;
-    for (int i = 0; i < sized.nnodes; i++)
-        if (sized.nodes[i].nchildren > sized.max_children) sized.max_children = sized.nodes[i].nchildren;
-    cluster_candidate *scr = malloc(cluster_tree_search_scratch(&sized, beam) * sizeof *scr);
+    cluster_candidate *scr = malloc(cluster_tree_search_scratch(&p->tree, beam) * sizeof *scr);
     double *y = malloc((size_t)dim * sizeof *y);
     if (!cand || !scr || !y) {
         free(cand);
@@ -781,7 +777,7 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
     rng r;
     rng_seed_stream(&r, c->o->seed, c->problems++);
     for (int i = 0; i < c->o->samples; i++) {
-        gmm_sample(&p->density, &r, y, NULL);
+        gmm_sample_typical(&p->density, &r, y, NULL);
         double cy = problem_cost(pp, y);
         if (cy < best) {
             best = cy;

@@ -131,8 +131,8 @@ typedef struct {
     int nframes;
     int nprims;                 /* primitives decoded */
     double seconds;             /* the whole synthesis */
-    double prim_seconds_mean;   /* search + optimisation + decoding per primitive */
-    double prim_seconds_max;
+    double prim_seconds_mean;   /* the whole synthesis over the primitives decoded */
+    double prim_seconds_max;    /* the slowest primitive: its search, optimisation and decoding */
     int solver_failures;        /* solves that fell back to the initial guess */
 } synth_stats;
 

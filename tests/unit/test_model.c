@@ -208,6 +208,9 @@ static void assert_same_model(const motion_model *a, const motion_model *b)
     assert_string_equal(p->labels[0].name, q->labels[0].name);
     assert_memory_equal(p->density.chol, q->density.chol, 4 * sizeof(double));
     assert_int_equal(p->tree.nnodes, q->tree.nnodes);
+    /* derived on load as the builder sets it: searches size their scratch by it */
+    assert_true(q->tree.max_children > 0);
+    assert_int_equal(p->tree.max_children, q->tree.max_children);
     assert_memory_equal(p->tree.samples, q->tree.samples, (size_t)p->tree.nsamples * 2 * sizeof(double));
     assert_memory_equal(p->tree.nodes, q->tree.nodes, (size_t)p->tree.nnodes * sizeof(cluster_node));
     assert_true(p->stats.aic == q->stats.aic && p->stats.median_heading_deg == q->stats.median_heading_deg);

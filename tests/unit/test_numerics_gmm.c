@@ -177,6 +177,45 @@ static void test_sampling_statistics(void **state)
     gmm_free(&g);
 }
 
+/* Typical-region sampling: every draw's whitened radius is within sqrt(d) of its
+ * component, the components keep their weights, and the draws are symmetric
+ * about the mean (its mean stays the component mean). */
+static void test_sampling_typical_region(void **state)
+{
+    (void)state;
+    gmm g;
+    make_model(&g);
+    rng r;
+    rng_seed(&r, 5);
+    enum { NS = 20000 };
+    int count[K] = {0};
+    double sum[K][D] = {{0}}, max_r2 = 0;
+    for (int t = 0; t < NS; t++) {
+        double x[D], z[D];
+        int c;
+        gmm_sample_typical(&g, &r, x, &c);
+        count[c]++;
+        gmm_residual(&g, c, x, z);
+        double r2 = 0;
+        for (int i = 0; i < D; i++) {
+            r2 += z[i] * z[i];
+            sum[c][i] += x[i];
+        }
+        if (r2 > max_r2) max_r2 = r2;
+    }
+    assert_true(max_r2 <= D * (1 + 1e-9));
+    assert_true(max_r2 > 0.9 * D); /* the region is filled, not shrunk */
+    for (int c = 0; c < K; c++) {
+        double expect = WEIGHTS[c] * NS, sd = sqrt(NS * WEIGHTS[c] * (1 - WEIGHTS[c]));
+        assert_true(fabs(count[c] - expect) < 4 * sd);
+        double s[D][D];
+        covariance(c, s);
+        for (int i = 0; i < D; i++)
+            assert_true(fabs(sum[c][i] / count[c] - MEANS[c][i]) < 4 * sqrt(s[i][i] / count[c]));
+    }
+    gmm_free(&g);
+}
+
 static void test_prepare_rejects_bad_parameters(void **state)
 {
     (void)state;
@@ -211,6 +250,7 @@ int main(void)
         cmocka_unit_test(test_density_matches_formula),
         cmocka_unit_test(test_gradient_matches_finite_differences),
         cmocka_unit_test(test_sampling_statistics),
+        cmocka_unit_test(test_sampling_typical_region),
         cmocka_unit_test(test_prepare_rejects_bad_parameters),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

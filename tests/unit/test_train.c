@@ -287,7 +287,7 @@ static void test_sampled_steps_do_not_slide_more_than_capture(void **state)
         double x[256];
         assert_true(model_latent_dim(p) <= 256);
         for (int i = 0; i < 50; i++) {
-            gmm_sample(&p->density, &r, x, NULL);
+            gmm_sample_typical(&p->density, &r, x, NULL);
             int n = model_decode_nframes(dec, pi, x);
             assert_true(n >= 5 && n < 200);
             motion mo;
