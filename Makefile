@@ -163,7 +163,7 @@ $(MODEL): examples/models/default.train
 demo: deps
 	@$(MAKE) --no-print-directory B=build/rel all
 	@$(MAKE) --no-print-directory $(MODEL)
-	@bash examples/demo.sh build/rel/motionc $(MOCAP)
+	@bash examples/demo.sh build/rel/motionc $(MOCAP) $(MODEL)
 
 BENCH_SRC := $(wildcard tests/bench/bench_*.c)
 BENCH_BIN := $(patsubst tests/bench/%.c,$(B)/bench/%,$(BENCH_SRC))

@@ -9,6 +9,8 @@
 #include <string.h>
 #include <strings.h>
 
+#include "grammar/grammar.h"
+
 #define SPOT_GRID_M 0.02      /* placing: candidate spots on a surface */
 #define SUPPORT_TOL_M 0.03    /* an object rests on a surface within this height */
 #define SAME_SPOT_M 0.01      /* stances closer than this are the same */
@@ -425,34 +427,6 @@ static int has_word(const char *s, const char *w)
     return 0;
 }
 
-/* Optimal-string-alignment distance (edits and adjacent swaps), case-insensitive. */
-static int edit_distance(const char *a, const char *b)
-{
-    size_t n = strlen(a), m = strlen(b);
-    if (n > 127 || m > 127) return 1 << 20;
-    int rows[3][128];
-    int *pp = rows[0], *p = rows[1], *cur = rows[2];
-    for (size_t j = 0; j <= m; j++) p[j] = (int)j;
-    for (size_t i = 1; i <= n; i++) {
-        cur[0] = (int)i;
-        for (size_t j = 1; j <= m; j++) {
-            int ca = tolower((unsigned char)a[i - 1]), cb = tolower((unsigned char)b[j - 1]);
-            int v = p[j - 1] + (ca != cb);
-            if (p[j] + 1 < v) v = p[j] + 1;
-            if (cur[j - 1] + 1 < v) v = cur[j - 1] + 1;
-            if (i > 1 && j > 1 && ca == tolower((unsigned char)b[j - 2]) && tolower((unsigned char)a[i - 2]) == cb &&
-                pp[j - 2] + 1 < v)
-                v = pp[j - 2] + 1;
-            cur[j] = v;
-        }
-        int *t = pp;
-        pp = p;
-        p = cur;
-        cur = t;
-    }
-    return p[m];
-}
-
 typedef struct {
     const char *phrase;
     char best[2 * KB_TEXT_MAX + 2];
@@ -461,7 +435,7 @@ typedef struct {
 
 static void consider(suggestion *s, const char *name)
 {
-    int d = edit_distance(s->phrase, name);
+    int d = (int)grammar_edit_distance(s->phrase, name, (size_t)s->best_d);
     if (d < s->best_d) {
         s->best_d = d;
         snprintf(s->best, sizeof s->best, "%s", name);

@@ -1,11 +1,13 @@
 /* ast.c — freeing, names, diagnostics at spans, and the small lexical tables
  * (units, edit distance) shared by the front end. */
+#include <ctype.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
 #include "grammar/ast.h"
+#include "grammar/grammar.h"
 #include "grammar/internal.h"
 
 void astb_np_free(ast_np *np)
@@ -165,23 +167,22 @@ int ast_diag(diag_sink *d, const ast_plan *plan, diag_level level, ast_span at, 
 
 /* ---------------------------------------------------------------- tables */
 
-/* Optimal-string-alignment distance: a swap of two neighbours ("wlak") costs
- * one edit, as typists make them. */
+/* A swap of two neighbours costs one edit, as typists make them. */
 size_t grammar_edit_distance(const char *a, const char *b, size_t cap)
 {
     size_t la = strlen(a), lb = strlen(b);
-    if (la > 64 || lb > 64) return cap + 1;
+    if (la > 127 || lb > 127) return cap + 1;
     if ((la > lb ? la - lb : lb - la) > cap) return cap + 1;
-    size_t rows[3][65], *prev2 = rows[0], *prev = rows[1], *cur = rows[2];
+    size_t rows[3][128], *prev2 = rows[0], *prev = rows[1], *cur = rows[2];
     for (size_t j = 0; j <= lb; j++) prev[j] = j;
     for (size_t i = 1; i <= la; i++) {
         cur[0] = i;
         for (size_t j = 1; j <= lb; j++) {
-            int same = (a[i - 1] | 0x20) == (b[j - 1] | 0x20);
-            size_t best = prev[j - 1] + !same;
+            int ca = tolower((unsigned char)a[i - 1]), cb = tolower((unsigned char)b[j - 1]);
+            size_t best = prev[j - 1] + (ca != cb);
             if (prev[j] + 1 < best) best = prev[j] + 1;
             if (cur[j - 1] + 1 < best) best = cur[j - 1] + 1;
-            if (i > 1 && j > 1 && (a[i - 1] | 0x20) == (b[j - 2] | 0x20) && (a[i - 2] | 0x20) == (b[j - 1] | 0x20) &&
+            if (i > 1 && j > 1 && ca == tolower((unsigned char)b[j - 2]) && tolower((unsigned char)a[i - 2]) == cb &&
                 prev2[j - 2] + 1 < best)
                 best = prev2[j - 2] + 1;
             cur[j] = best;

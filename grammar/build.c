@@ -206,12 +206,7 @@ ast_np_list *astb_list_start(grammar_ctx *c, ast_np *np)
 
 ast_np_list *astb_list_add(grammar_ctx *c, ast_np_list *l, ast_np *np)
 {
-    if (!l || !np) {
-        astb_list_free(l);
-        astb_np_free(np);
-        return NULL;
-    }
-    if (grow(c, (void **)&l->items, l->count, sizeof *l->items) < 0) {
+    if (!l || !np || grow(c, (void **)&l->items, l->count, sizeof *l->items) < 0) {
         astb_list_free(l);
         astb_np_free(np);
         return NULL;
@@ -440,29 +435,45 @@ static ast_instr *instr_begin(grammar_ctx *c, ast_kind kind, const grammar_token
 
 static ast_side side_of(const grammar_token *t) { return t->kind == TK_LEFT ? AST_SIDE_LEFT : AST_SIDE_RIGHT; }
 
-/* Frees everything and returns NULL when any required operand is missing. */
-static int all_present(ast_instr *mods, int has_mods, ast_np *a, ast_np *b, int need_b, ast_quantity *q,
-                       int need_q)
+/* Frees everything and returns 0 when any required operand is missing. */
+static int all_present(ast_instr *mods, int has_mods, ast_np *a, ast_np *b, int need_b)
 {
-    if ((has_mods && !mods) || !a || (need_b && !b) || (need_q && !q)) {
+    if ((has_mods && !mods) || !a || (need_b && !b)) {
         astb_instr_free(mods);
         astb_np_free(a);
         astb_np_free(b);
-        astb_quantity_free(q);
         return 0;
     }
     return 1;
 }
 
-ast_instr *astb_walk(grammar_ctx *c, const grammar_token *v, ast_np *place, ast_instr *mods)
+/* An instruction with one noun-phrase operand, which the caller stores once
+ * the instruction exists; frees the operand when it does not. */
+static ast_instr *np_instr(grammar_ctx *c, ast_kind kind, const grammar_token *v, const grammar_token *v2,
+                           ast_np *np, ast_instr *mods, int has_mods)
 {
-    if (!all_present(mods, 1, place, NULL, 0, NULL, 0)) return NULL;
-    ast_instr *in = instr_begin(c, AST_WALK, v, NULL, mods, 1);
+    if (!all_present(mods, has_mods, np, NULL, 0)) return NULL;
+    ast_instr *in = instr_begin(c, kind, v, v2, mods, has_mods);
+    if (!in) astb_np_free(np);
+    return in;
+}
+
+/* An instruction whose operand is a (checked or absent) quantity. */
+static ast_instr *amount_instr(grammar_ctx *c, ast_kind kind, const grammar_token *v, ast_quantity *q)
+{
+    ast_instr *in = instr_begin(c, kind, v, NULL, NULL, 0);
     if (!in) {
-        astb_np_free(place);
+        astb_quantity_free(q);
         return NULL;
     }
-    in->target = place;
+    in->amount = q;
+    return in;
+}
+
+ast_instr *astb_walk(grammar_ctx *c, const grammar_token *v, ast_np *place, ast_instr *mods)
+{
+    ast_instr *in = np_instr(c, AST_WALK, v, NULL, place, mods, 1);
+    if (in) in->target = place;
     return in;
 }
 
@@ -478,25 +489,15 @@ ast_instr *astb_turn(grammar_ctx *c, const grammar_token *v, const grammar_token
         }
         if (!q) return NULL;
     }
-    ast_instr *in = instr_begin(c, AST_TURN, v, NULL, NULL, 0);
-    if (!in) {
-        astb_quantity_free(q);
-        return NULL;
-    }
-    in->side = side_of(side);
-    in->amount = q;
+    ast_instr *in = amount_instr(c, AST_TURN, v, q);
+    if (in) in->side = side_of(side);
     return in;
 }
 
 ast_instr *astb_turn_to(grammar_ctx *c, const grammar_token *v, ast_np *object)
 {
-    if (!object) return NULL;
-    ast_instr *in = instr_begin(c, AST_TURN_TO, v, NULL, NULL, 0);
-    if (!in) {
-        astb_np_free(object);
-        return NULL;
-    }
-    in->object = object;
+    ast_instr *in = np_instr(c, AST_TURN_TO, v, NULL, object, NULL, 0);
+    if (in) in->object = object;
     return in;
 }
 
@@ -504,33 +505,23 @@ ast_instr *astb_sidestep(grammar_ctx *c, const grammar_token *v, const grammar_t
 {
     q = expect_positive(c, expect_kind(c, q, AST_QTY_DISTANCE, "sidestep"), "a sidestep distance");
     if (!q) return NULL;
-    ast_instr *in = instr_begin(c, AST_SIDESTEP, v, NULL, NULL, 0);
-    if (!in) {
-        astb_quantity_free(q);
-        return NULL;
-    }
-    in->side = side_of(side);
-    in->amount = q;
+    ast_instr *in = amount_instr(c, AST_SIDESTEP, v, q);
+    if (in) in->side = side_of(side);
     return in;
 }
 
 ast_instr *astb_pick(grammar_ctx *c, const grammar_token *v, const grammar_token *up, ast_np *object,
                      ast_instr *mods)
 {
-    if (!all_present(mods, 1, object, NULL, 0, NULL, 0)) return NULL;
-    ast_instr *in = instr_begin(c, AST_PICK, v, up, mods, 1);
-    if (!in) {
-        astb_np_free(object);
-        return NULL;
-    }
-    in->object = object;
+    ast_instr *in = np_instr(c, AST_PICK, v, up, object, mods, 1);
+    if (in) in->object = object;
     return in;
 }
 
 static ast_instr *two_operands(grammar_ctx *c, ast_kind kind, const grammar_token *v, ast_np *object,
                                ast_np *target, ast_instr *mods)
 {
-    if (!all_present(mods, 1, object, target, 1, NULL, 0)) return NULL;
+    if (!all_present(mods, 1, object, target, 1)) return NULL;
     ast_instr *in = instr_begin(c, kind, v, NULL, mods, 1);
     if (!in) {
         astb_np_free(object);
@@ -563,12 +554,8 @@ ast_instr *astb_insert(grammar_ctx *c, ast_kind kind, const grammar_token *v, as
 
 ast_instr *astb_transfer(grammar_ctx *c, const grammar_token *v, ast_np *object, const grammar_token *side)
 {
-    if (!object) return NULL;
-    ast_instr *in = instr_begin(c, AST_TRANSFER, v, NULL, NULL, 0);
-    if (!in) {
-        astb_np_free(object);
-        return NULL;
-    }
+    ast_instr *in = np_instr(c, AST_TRANSFER, v, NULL, object, NULL, 0);
+    if (!in) return NULL;
     in->object = object;
     in->hand = side->kind == TK_LEFT ? AST_HAND_LEFT : AST_HAND_RIGHT;
     in->hand_span = side->at;
@@ -577,13 +564,8 @@ ast_instr *astb_transfer(grammar_ctx *c, const grammar_token *v, ast_np *object,
 
 ast_instr *astb_look(grammar_ctx *c, const grammar_token *v, ast_np *object)
 {
-    if (!object) return NULL;
-    ast_instr *in = instr_begin(c, AST_LOOK, v, NULL, NULL, 0);
-    if (!in) {
-        astb_np_free(object);
-        return NULL;
-    }
-    in->object = object;
+    ast_instr *in = np_instr(c, AST_LOOK, v, NULL, object, NULL, 0);
+    if (in) in->object = object;
     return in;
 }
 
@@ -591,13 +573,7 @@ ast_instr *astb_wait(grammar_ctx *c, const grammar_token *v, ast_quantity *q)
 {
     q = expect_positive(c, expect_kind(c, q, AST_QTY_DURATION, "wait"), "a wait duration");
     if (!q) return NULL;
-    ast_instr *in = instr_begin(c, AST_WAIT, v, NULL, NULL, 0);
-    if (!in) {
-        astb_quantity_free(q);
-        return NULL;
-    }
-    in->amount = q;
-    return in;
+    return amount_instr(c, AST_WAIT, v, q);
 }
 
 /* ---------------------------------------------------------------- sentences */

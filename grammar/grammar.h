@@ -38,4 +38,9 @@ int grammar_dump_tokens(const char *name, const char *text, size_t len, FILE *ou
  *   ) */
 void ast_dump(const ast_plan *plan, FILE *out);
 
+/* Optimal-string-alignment distance (edits and swaps of neighbours, "wlak")
+ * of two strings, ASCII case-insensitive, for "did you mean" hints: at most
+ * cap, or cap+1 when larger or when a string is longer than 127 bytes. */
+size_t grammar_edit_distance(const char *a, const char *b, size_t cap);
+
 #endif

@@ -60,9 +60,6 @@ int grammar_vdiag(diag_sink *d, const char *src, size_t len, diag_level level, a
 int grammar_diag(diag_sink *d, const char *src, size_t len, diag_level level, ast_span at,
                  const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
-/* Levenshtein distance of two ASCII strings, case-insensitive, capped at cap+1. */
-size_t grammar_edit_distance(const char *a, const char *b, size_t cap);
-
 /* Looks up a unit spelling (case-insensitive): kind and the factor to metres,
  * degrees or seconds.  Returns 0, or -1 for an unknown unit. */
 int grammar_unit_lookup(const char *text, size_t len, ast_qty_kind *kind, double *scale);

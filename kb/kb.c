@@ -72,15 +72,6 @@ void kb_close(kb *k)
     free(k);
 }
 
-static int read_pragma(sqlite3 *db, const char *sql, int *out)
-{
-    sqlite3_stmt *st = NULL;
-    int ok = sqlite3_prepare_v2(db, sql, -1, &st, NULL) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW;
-    if (ok) *out = sqlite3_column_int(st, 0);
-    sqlite3_finalize(st);
-    return ok ? 0 : -1;
-}
-
 int kb_open(kb **out, const char *db_path, diag_sink *d)
 {
     *out = NULL;
@@ -98,8 +89,7 @@ int kb_open(kb **out, const char *db_path, diag_sink *d)
     int app, version;
     if (sqlite3_open_v2(db_path, &k->db, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK) {
         diag_error(d, db_path, 0, 0, "cannot open: %s", sqlite3_errmsg(k->db));
-    } else if (read_pragma(k->db, "PRAGMA application_id", &app) != 0 ||
-               read_pragma(k->db, "PRAGMA user_version", &version) != 0) {
+    } else if (kb_read_identity(k->db, &app, &version) != 0) {
         diag_error(d, db_path, 0, 0, "not a scene database: %s", sqlite3_errmsg(k->db));
     } else if (app != want_app) {
         diag_error(d, db_path, 0, 0, "not a motionc scene database (make one with 'motionc kb load SCENE.sql -o %s')",
@@ -162,8 +152,12 @@ static kb_hand hand_of(const unsigned char *t)
     return KB_HAND_BOTH;
 }
 
-static void read_object(sqlite3_stmt *st, kb_object *o)
+/* Reads the current row into one element of a caller's array. */
+typedef void (*row_reader)(sqlite3_stmt *st, void *row);
+
+static void read_object(sqlite3_stmt *st, void *row)
 {
+    kb_object *o = row;
     memset(o, 0, sizeof *o);
     o->id = sqlite3_column_int64(st, 0);
     column_text(st, 1, o->name);
@@ -179,8 +173,9 @@ static void read_object(sqlite3_stmt *st, kb_object *o)
         o->orientation = quat_from_axis_angle(vec3_make(0, 0, 1), column_real(st, 11) * GEOM_DEG);
 }
 
-static void read_place(sqlite3_stmt *st, kb_place *p)
+static void read_place(sqlite3_stmt *st, void *row)
 {
+    kb_place *p = row;
     memset(p, 0, sizeof *p);
     p->id = sqlite3_column_int64(st, 0);
     column_text(st, 1, p->name);
@@ -188,6 +183,82 @@ static void read_place(sqlite3_stmt *st, kb_place *p)
     p->x = column_real(st, 3);
     p->y = column_real(st, 4);
     p->facing_deg = column_real(st, 5);
+}
+
+static void read_id(sqlite3_stmt *st, void *row) { *(int64_t *)row = sqlite3_column_int64(st, 0); }
+
+static void read_grasp(sqlite3_stmt *st, void *row)
+{
+    kb_grasp *g = row;
+    g->id = sqlite3_column_int64(st, 0);
+    g->hand = hand_of(sqlite3_column_text(st, 1));
+    g->position = column_vec3(st, 2);
+    g->approach = vec3_norm(column_vec3(st, 5));
+}
+
+static void read_surface(sqlite3_stmt *st, void *row)
+{
+    kb_surface *f = row;
+    f->id = sqlite3_column_int64(st, 0);
+    f->centre = column_vec3(st, 1);
+    f->size_x = column_real(st, 4);
+    f->size_y = column_real(st, 5);
+}
+
+static void read_hole(sqlite3_stmt *st, void *row)
+{
+    kb_hole *h = row;
+    const char *kind = (const char *)sqlite3_column_text(st, 1);
+    h->id = sqlite3_column_int64(st, 0);
+    h->kind = strcmp(kind, "thread") == 0   ? KB_HOLE_THREAD
+              : strcmp(kind, "socket") == 0 ? KB_HOLE_SOCKET
+                                            : KB_HOLE_PLAIN;
+    h->mouth = column_vec3(st, 2);
+    h->axis = vec3_norm(column_vec3(st, 5));
+    h->depth_m = column_real(st, 8);
+    h->diameter_m = column_real(st, 9);
+    h->turns = column_real(st, 10);
+}
+
+static void read_tool(sqlite3_stmt *st, void *row)
+{
+    kb_tool *t = row;
+    t->object_id = sqlite3_column_int64(st, 0);
+    t->tip = column_vec3(st, 1);
+}
+
+static void read_obstacle(sqlite3_stmt *st, void *row)
+{
+    kb_obstacle *b = row;
+    b->id = sqlite3_column_int64(st, 0);
+    column_text(st, 1, b->name);
+    b->object_id = sqlite3_column_int64(st, 2);
+    b->min = column_vec3(st, 3);
+    b->max = column_vec3(st, 6);
+}
+
+/* Reads the first max rows into out (elements of elem bytes) and returns the
+ * number of rows there are, so a caller can tell when max was too small. */
+static int read_rows(kb *k, sqlite3_stmt *st, void *out, size_t elem, int max, row_reader read, diag_sink *d)
+{
+    int rc, n = 0;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        if (n < max) read(st, (char *)out + (size_t)n * elem);
+        n++;
+    }
+    return finish(k, st, rc, n, d);
+}
+
+/* Reads the first row, if any; returns 1 when there was one, 0 when not. */
+static int read_first(kb *k, sqlite3_stmt *st, void *out, row_reader read, diag_sink *d)
+{
+    int rc = sqlite3_step(st), n = 0;
+    if (rc == SQLITE_ROW) {
+        read(st, out);
+        n = 1;
+        rc = SQLITE_DONE;
+    }
+    return finish(k, st, rc, n, d);
 }
 
 /* ---------------------------------------------------------------- lookups */
@@ -211,34 +282,17 @@ int kb_object_get(kb *k, int64_t id, kb_object *out, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_OBJECT);
     sqlite3_bind_int64(st, 1, id);
-    int rc = sqlite3_step(st), n = 0;
-    if (rc == SQLITE_ROW) {
-        read_object(st, out);
-        n = 1;
-        rc = SQLITE_DONE;
-    }
-    return finish(k, st, rc, n, d);
+    return read_first(k, st, out, read_object, d);
 }
 
 int kb_objects(kb *k, kb_object *out, int max, diag_sink *d)
 {
-    sqlite3_stmt *st = query(k, Q_OBJECTS);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) read_object(st, &out[n]);
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, query(k, Q_OBJECTS), out, sizeof *out, max, read_object, d);
 }
 
 static int ids_of(kb *k, sqlite3_stmt *st, int64_t *ids, int max, diag_sink *d)
 {
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) ids[n] = sqlite3_column_int64(st, 0);
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, st, ids, sizeof *ids, max, read_id, d);
 }
 
 int kb_find_by_name(kb *k, const char *text, int64_t *ids, int max, diag_sink *d)
@@ -284,114 +338,45 @@ int kb_grasps(kb *k, int64_t object_id, kb_hand grip, kb_grasp *out, int max, di
     sqlite3_stmt *st = query(k, Q_GRASPS);
     sqlite3_bind_int64(st, 1, object_id);
     sqlite3_bind_text(st, 2, kb_hand_name(grip), -1, SQLITE_STATIC);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) {
-            kb_grasp *g = &out[n];
-            g->id = sqlite3_column_int64(st, 0);
-            g->hand = hand_of(sqlite3_column_text(st, 1));
-            g->position = column_vec3(st, 2);
-            g->approach = vec3_norm(column_vec3(st, 5));
-        }
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, st, out, sizeof *out, max, read_grasp, d);
 }
 
 int kb_surfaces(kb *k, int64_t object_id, kb_surface *out, int max, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_SURFACES);
     sqlite3_bind_int64(st, 1, object_id);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) {
-            out[n].id = sqlite3_column_int64(st, 0);
-            out[n].centre = column_vec3(st, 1);
-            out[n].size_x = column_real(st, 4);
-            out[n].size_y = column_real(st, 5);
-        }
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, st, out, sizeof *out, max, read_surface, d);
 }
 
 int kb_holes(kb *k, int64_t object_id, kb_hole *out, int max, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_HOLES);
     sqlite3_bind_int64(st, 1, object_id);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) {
-            kb_hole *h = &out[n];
-            const char *kind = (const char *)sqlite3_column_text(st, 1);
-            h->id = sqlite3_column_int64(st, 0);
-            h->kind = strcmp(kind, "thread") == 0 ? KB_HOLE_THREAD
-                      : strcmp(kind, "socket") == 0 ? KB_HOLE_SOCKET
-                                                    : KB_HOLE_PLAIN;
-            h->mouth = column_vec3(st, 2);
-            h->axis = vec3_norm(column_vec3(st, 5));
-            h->depth_m = column_real(st, 8);
-            h->diameter_m = column_real(st, 9);
-            h->turns = column_real(st, 10);
-        }
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, st, out, sizeof *out, max, read_hole, d);
 }
 
 int kb_tool_get(kb *k, int64_t object_id, kb_tool *out, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_TOOL);
     sqlite3_bind_int64(st, 1, object_id);
-    int rc = sqlite3_step(st), n = 0;
-    if (rc == SQLITE_ROW) {
-        out->object_id = sqlite3_column_int64(st, 0);
-        out->tip = column_vec3(st, 1);
-        n = 1;
-        rc = SQLITE_DONE;
-    }
-    return finish(k, st, rc, n, d);
+    return read_first(k, st, out, read_tool, d);
 }
 
 int kb_place_by_name(kb *k, const char *name, kb_place *out, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_PLACE_BY_NAME);
     sqlite3_bind_text(st, 1, name, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(st), n = 0;
-    if (rc == SQLITE_ROW) {
-        read_place(st, out);
-        n = 1;
-        rc = SQLITE_DONE;
-    }
-    return finish(k, st, rc, n, d);
+    return read_first(k, st, out, read_place, d);
 }
 
 int kb_places_of(kb *k, int64_t object_id, kb_place *out, int max, diag_sink *d)
 {
     sqlite3_stmt *st = query(k, Q_PLACES_OF);
     sqlite3_bind_int64(st, 1, object_id);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) read_place(st, &out[n]);
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, st, out, sizeof *out, max, read_place, d);
 }
 
 int kb_obstacles(kb *k, kb_obstacle *out, int max, diag_sink *d)
 {
-    sqlite3_stmt *st = query(k, Q_OBSTACLES);
-    int rc, n = 0;
-    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-        if (n < max) {
-            kb_obstacle *b = &out[n];
-            b->id = sqlite3_column_int64(st, 0);
-            column_text(st, 1, b->name);
-            b->object_id = sqlite3_column_int64(st, 2);
-            b->min = column_vec3(st, 3);
-            b->max = column_vec3(st, 6);
-        }
-        n++;
-    }
-    return finish(k, st, rc, n, d);
+    return read_rows(k, query(k, Q_OBSTACLES), out, sizeof *out, max, read_obstacle, d);
 }

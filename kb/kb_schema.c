@@ -29,6 +29,13 @@ static int pragma_int(sqlite3 *db, const char *sql, int *out)
     return ok ? 0 : -1;
 }
 
+int kb_read_identity(sqlite3 *db, int *application_id, int *user_version)
+{
+    if (pragma_int(db, "PRAGMA application_id", application_id) || pragma_int(db, "PRAGMA user_version", user_version))
+        return -1;
+    return 0;
+}
+
 int kb_schema_identity(int *application_id, int *user_version, diag_sink *d, const char *path)
 {
     sqlite3 *db = NULL;
@@ -36,8 +43,7 @@ int kb_schema_identity(int *application_id, int *user_version, diag_sink *d, con
     if (sqlite3_open_v2(":memory:", &db, SQLITE_OPEN_READWRITE, NULL) != SQLITE_OK)
         diag_error(d, path, 0, 0, "cannot open an in-memory database: %s", sqlite3_errmsg(db));
     else if (kb_schema_create(db, d, path) == 0) {
-        if (pragma_int(db, "PRAGMA application_id", application_id) == 0 &&
-            pragma_int(db, "PRAGMA user_version", user_version) == 0)
+        if (kb_read_identity(db, application_id, user_version) == 0)
             rc = 0;
         else
             diag_error(d, path, 0, 0, "cannot read the scene schema's version: %s", sqlite3_errmsg(db));

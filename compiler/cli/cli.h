@@ -18,8 +18,8 @@ typedef struct {
 /* Prints every diagnostic of a sink to stderr; CLI_INPUT_ERROR when it holds an error. */
 int cli_report(const diag_sink *sink);
 
-/* True when argv has -h or --help. */
-int cli_wants_help(int argc, char **argv);
+/* When argv has -h or --help: prints usage to stdout and returns 1; else 0. */
+int cli_print_help(int argc, char **argv, const char *usage);
 
 /* Declarative command-line options.  A value option takes the next argument or
  * its "--name=value" form; numbers are range-checked. */
@@ -53,6 +53,12 @@ int cli_usage_error(const char *usage, const char *fmt, ...) __attribute__((form
  * source's units (skel->unit_cm tells them). */
 int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skeleton *skel, motion *mot,
                     diag_sink *d);
+
+/* Loads a BVH motion and, when sidecar_path is given, the sidecar `motionc
+ * synth` wrote beside it (*sc stays zeroed without one).  0, or -1 with
+ * nothing left to free. */
+int cli_load_motion_sidecar(const char *path, const char *sidecar_path, skeleton *skel, motion *mot, sidecar *sc,
+                            diag_sink *d);
 
 /* Where the sidecar of a motion goes: OUT.bvh -> OUT.json, other names get
  * ".json" appended.  malloc'd; NULL when out of memory. */

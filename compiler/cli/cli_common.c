@@ -16,10 +16,13 @@ int cli_report(const diag_sink *s)
     return s->errors ? CLI_INPUT_ERROR : CLI_OK;
 }
 
-int cli_wants_help(int argc, char **argv)
+int cli_print_help(int argc, char **argv, const char *usage)
 {
     for (int i = 1; i < argc; i++)
-        if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) return 1;
+        if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            fputs(usage, stdout);
+            return 1;
+        }
     return 0;
 }
 
@@ -69,10 +72,7 @@ int cli_parse_args(int argc, char **argv, const char *usage, const cli_option *o
 {
     *npositional = 0;
     *status = CLI_OK;
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return -1;
-    }
+    if (cli_print_help(argc, argv, usage)) return -1;
     *status = CLI_USAGE;
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i], *value;
@@ -162,4 +162,16 @@ int cli_load_motion(const char *path, const char *asf_path, double amc_fps, skel
     }
     asf_free(&asf);
     return rc;
+}
+
+int cli_load_motion_sidecar(const char *path, const char *sidecar_path, skeleton *skel, motion *mot, sidecar *sc,
+                            diag_sink *d)
+{
+    memset(sc, 0, sizeof *sc); /* sidecar_read_file initialises it; zeroed is safe to free */
+    if (cli_load_motion(path, NULL, 0, skel, mot, d)) return -1;
+    if (!sidecar_path || sidecar_read_file(sidecar_path, sc, d) == 0) return 0;
+    sidecar_free(sc);
+    motion_free(mot);
+    skel_free(skel);
+    return -1;
 }

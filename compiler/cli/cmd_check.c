@@ -222,10 +222,7 @@ static int parse_args(int argc, char **argv, const char *usage, int compile, opt
 
 int cmd_check(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(check_usage, stdout);
-        return CLI_OK;
-    }
+    if (cli_print_help(argc, argv, check_usage)) return CLI_OK;
     options o;
     compile_env env;
     int rc = parse_args(argc, argv, check_usage, 0, &o, &env);
@@ -343,10 +340,7 @@ static int compile_batch(const options *o, const compile_env *env)
 
 int cmd_compile(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(compile_usage, stdout);
-        return CLI_OK;
-    }
+    if (cli_print_help(argc, argv, compile_usage)) return CLI_OK;
     options o;
     compile_env env;
     int rc = parse_args(argc, argv, compile_usage, 1, &o, &env);

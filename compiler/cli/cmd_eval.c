@@ -1,6 +1,5 @@
 /* motionc eval — quality figures of a motion (foot slide, ground, accelerations, constraints). */
 #include <stdio.h>
-#include <string.h>
 
 #include "compiler/cli/cli.h"
 #include "runtime/synth/motion_eval.h"
@@ -57,12 +56,10 @@ int cmd_eval(int argc, char **argv)
     skeleton s;
     motion m;
     sidecar sc;
-    memset(&sc, 0, sizeof sc); /* sidecar_read_file initialises it; zeroed is safe to free */
     meval_report r;
     int rc = CLI_INPUT_ERROR;
-    if (cli_load_motion(file, NULL, 0, &s, &m, &d) == 0) {
-        if ((!sidecar_path || sidecar_read_file(sidecar_path, &sc, &d) == 0) &&
-            meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
+    if (cli_load_motion_sidecar(file, sidecar_path, &s, &m, &sc, &d) == 0) {
+        if (meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
             if (add_limits(&r, file, &s, &m, ref_path, &d) == 0) {
                 if (json) meval_print_json(stdout, &r);
                 else meval_print_text(stdout, &r);
@@ -70,11 +67,11 @@ int cmd_eval(int argc, char **argv)
             }
             meval_free(&r);
         }
+        sidecar_free(&sc);
         motion_free(&m);
         skel_free(&s);
     }
     if (rc) cli_report(&d);
-    sidecar_free(&sc);
     diag_sink_free(&d);
     return rc;
 }

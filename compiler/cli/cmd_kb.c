@@ -34,10 +34,7 @@ static int kb_load_command(int argc, char **argv)
 
 int cmd_kb(int argc, char **argv)
 {
-    if (cli_wants_help(argc, argv)) {
-        fputs(usage, stdout);
-        return CLI_OK;
-    }
+    if (cli_print_help(argc, argv, usage)) return CLI_OK;
     if (argc < 2) return cli_usage_error(usage, "kb needs a subcommand");
     if (strcmp(argv[1], "load") == 0) return kb_load_command(argc, argv);
     if (strcmp(argv[1], "schema") == 0) {

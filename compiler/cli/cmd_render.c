@@ -1,6 +1,5 @@
 /* motionc render — contact sheet and trajectory plots of a motion as PNG. */
 #include <stdio.h>
-#include <string.h>
 
 #include "compiler/cli/cli.h"
 #include "compiler/cli/render.h"
@@ -34,17 +33,15 @@ int cmd_render(int argc, char **argv)
     skeleton s;
     motion m;
     sidecar sc;
-    memset(&sc, 0, sizeof sc); /* sidecar_read_file initialises it; zeroed is safe to free */
     int rc = CLI_INPUT_ERROR;
-    if (cli_load_motion(file, NULL, 0, &s, &m, &d) == 0) {
+    if (cli_load_motion_sidecar(file, sidecar_path, &s, &m, &sc, &d) == 0) {
         render_options opt = {file, (int)every, sidecar_path ? &sc : NULL};
-        if ((!sidecar_path || sidecar_read_file(sidecar_path, &sc, &d) == 0) && render_png(out, &s, &m, &opt, &d) == 0)
-            rc = CLI_OK;
+        if (render_png(out, &s, &m, &opt, &d) == 0) rc = CLI_OK;
+        sidecar_free(&sc);
         motion_free(&m);
         skel_free(&s);
     }
     if (rc) cli_report(&d);
-    sidecar_free(&sc);
     diag_sink_free(&d);
     return rc;
 }

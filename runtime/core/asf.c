@@ -291,16 +291,24 @@ static int next_content_line(reader *r, token *first)
     return rc;
 }
 
+/* Reads the next content line of the current section; 0 at the next
+ * ':keyword' line (left unread for the section loop) or at end of input. */
+static int next_section_line(reader *r, token *first)
+{
+    int rc = next_content_line(r, first);
+    if (rc > 0 && first->s[0] == ':') {
+        unread_line(r);
+        return 0;
+    }
+    return rc;
+}
+
 static int parse_units(asf_parser *p)
 {
     reader *r = &p->r;
     token t;
     int rc;
-    while ((rc = next_content_line(r, &t)) > 0) {
-        if (t.s[0] == ':') {
-            unread_line(r);
-            return 0;
-        }
+    while ((rc = next_section_line(r, &t)) > 0) {
         token v;
         if (!next_token(r, &v)) return err_eol(r, "'%s' needs a value", TOK(&t));
         if (tok_is(&t, "angle")) {
@@ -327,11 +335,8 @@ static int parse_documentation(reader *r)
 {
     token t;
     int rc;
-    while ((rc = next_content_line(r, &t)) > 0)
-        if (t.s[0] == ':') {
-            unread_line(r);
-            return 0;
-        }
+    do rc = next_section_line(r, &t); /* its text is free-form and ignored */
+    while (rc > 0);
     return rc;
 }
 
@@ -351,11 +356,7 @@ static int parse_root(asf_parser *p, const token *section)
     int have_order = 0, seen = 0;
     token t;
     int rc;
-    while ((rc = next_content_line(r, &t)) > 0) {
-        if (t.s[0] == ':') {
-            unread_line(r);
-            break;
-        }
+    while ((rc = next_section_line(r, &t)) > 0) {
         static const char *keys[4] = {"order", "axis", "position", "orientation"};
         int k = 0;
         while (k < 4 && !tok_is(&t, keys[k])) k++;
@@ -531,11 +532,7 @@ static int parse_bonedata(asf_parser *p, const token *section)
     reader *r = &p->r;
     token t;
     int rc;
-    while ((rc = next_content_line(r, &t)) > 0) {
-        if (t.s[0] == ':') {
-            unread_line(r);
-            break;
-        }
+    while ((rc = next_section_line(r, &t)) > 0) {
         if (!tok_is(&t, "begin")) return err_tok(r, &t, "expected 'begin' of a bone, got '%s'", TOK(&t));
         if (parse_bone(p, &t)) return -1;
     }

@@ -389,33 +389,17 @@ static void scan_value(text_scan *t, const json_t *v)
     if (t->i >= t->n) return;
     if (v) loc_put(t->map, v, (ir_loc){t->line, t->col});
     char ch = t->s[t->i];
-    if (ch == '{') {
+    if (ch == '{' || ch == '[') {
+        /* members pair with the object's iterator (jansson keeps their order), elements with their index */
+        const int object = ch == '{';
+        const char close = object ? '}' : ']';
         scan_advance(t);
-        void *it = v ? json_object_iter((json_t *)v) : NULL;
-        for (;;) {
-            scan_ws(t);
-            if (t->i >= t->n) return;
-            if (t->s[t->i] == '}') {
-                scan_advance(t);
-                return;
-            }
-            if (t->s[t->i] == ',') {
-                scan_advance(t);
-                continue;
-            }
-            scan_string(t);
-            scan_ws(t);
-            if (t->i < t->n && t->s[t->i] == ':') scan_advance(t);
-            scan_value(t, it ? json_object_iter_value(it) : NULL);
-            if (it) it = json_object_iter_next((json_t *)v, it);
-        }
-    } else if (ch == '[') {
-        scan_advance(t);
+        void *it = object && v ? json_object_iter((json_t *)v) : NULL;
         size_t idx = 0;
         for (;;) {
             scan_ws(t);
             if (t->i >= t->n) return;
-            if (t->s[t->i] == ']') {
+            if (t->s[t->i] == close) {
                 scan_advance(t);
                 return;
             }
@@ -423,8 +407,20 @@ static void scan_value(text_scan *t, const json_t *v)
                 scan_advance(t);
                 continue;
             }
-            scan_value(t, v ? json_array_get(v, idx) : NULL);
+            const json_t *item = NULL;
+            if (object) {
+                scan_string(t);
+                scan_ws(t);
+                if (t->i < t->n && t->s[t->i] == ':') scan_advance(t);
+                if (it) {
+                    item = json_object_iter_value(it);
+                    it = json_object_iter_next((json_t *)v, it);
+                }
+            } else if (v) {
+                item = json_array_get(v, idx);
+            }
             idx++;
+            scan_value(t, item);
         }
     } else if (ch == '"') {
         scan_string(t);
@@ -700,8 +696,9 @@ static void parse_trajectory_points(pctx *c, json_t *v, ir_trajectory *t)
     }
 }
 
-static void parse_constraint(pctx *c, json_t *v, ir_action *a)
+static void parse_constraint(pctx *c, json_t *v, void *action)
 {
+    ir_action *a = action;
     if (need_object(c, v)) return;
     json_t *type = member(v, "type"), *joint = member(v, "joint"), *m;
     int kind;
@@ -767,8 +764,9 @@ static void parse_constraint(pctx *c, json_t *v, ir_action *a)
     key->has_approach = opt_member(c, v, "approach", read_vec3, &key->approach, &key->approach_loc) == 1;
 }
 
-static void parse_event(pctx *c, json_t *v, ir_action *a)
+static void parse_event(pctx *c, json_t *v, void *action)
 {
+    ir_action *a = action;
     if (need_object(c, v)) return;
     static const char *const allowed[] = {"event", "label", "joint", "object", NULL};
     check_members(c, v, allowed);
@@ -807,27 +805,37 @@ static void parse_event(pctx *c, json_t *v, ir_action *a)
     e->joint_loc = loc_of(c, joint);
 }
 
+/* Reads one array element into what ctx points at (an action or the plan). */
+typedef void (*element_reader)(pctx *c, json_t *v, void *ctx);
+
+/* Calls fn for every element of arr (errors name its index), or reports that
+ * arr (NULL when absent) is not an array. */
+static void each_item(pctx *c, json_t *arr, void *ctx, element_reader fn)
+{
+    if (!json_is_array(arr)) {
+        perr(c, arr, "expected an array");
+        return;
+    }
+    for (size_t i = 0; i < json_array_size(arr); i++) {
+        size_t mark = path_index(c, i);
+        fn(c, json_array_get(arr, i), ctx);
+        path_restore(c, mark);
+    }
+}
+
 /* Calls fn for every element of the array member key of obj (if present). */
-static void each_element(pctx *c, json_t *obj, const char *key, ir_action *a,
-                         void (*fn)(pctx *, json_t *, ir_action *))
+static void each_element(pctx *c, json_t *obj, const char *key, void *ctx, element_reader fn)
 {
     json_t *arr = member(obj, key);
     if (!arr) return;
     size_t mark = path_key(c, key);
-    if (!json_is_array(arr)) {
-        perr(c, arr, "expected an array");
-    } else {
-        for (size_t i = 0; i < json_array_size(arr); i++) {
-            size_t m2 = path_index(c, i);
-            fn(c, json_array_get(arr, i), a);
-            path_restore(c, m2);
-        }
-    }
+    each_item(c, arr, ctx, fn);
     path_restore(c, mark);
 }
 
-static void parse_action(pctx *c, json_t *v, ir_plan *p)
+static void parse_action(pctx *c, json_t *v, void *plan)
 {
+    ir_plan *p = plan;
     if (need_object(c, v)) return;
     json_t *kind = member(v, "action"), *m;
     if (!kind) {
@@ -937,22 +945,11 @@ static void parse_motionc(pctx *c, json_t *root, ir_plan *p)
         parse_start(c, m, p);
         path_restore(c, mark);
     }
-    json_t *actions = member(root, "actions");
-    if (!actions) {
+    if (!member(root, "actions")) {
         perr(c, root, "missing member \"actions\"");
         return;
     }
-    size_t mark = path_key(c, "actions");
-    if (!json_is_array(actions)) {
-        perr(c, actions, "expected an array");
-    } else {
-        for (size_t i = 0; i < json_array_size(actions); i++) {
-            size_t m2 = path_index(c, i);
-            parse_action(c, json_array_get(actions, i), p);
-            path_restore(c, m2);
-        }
-    }
-    path_restore(c, mark);
+    each_element(c, root, "actions", p, parse_action);
 }
 
 /* ================================================================ morphablegraphs reading */
@@ -1138,8 +1135,9 @@ static void mg_keyframes(pctx *c, json_t *arr, const char *joint, json_t *joint_
     }
 }
 
-static void mg_constraint(pctx *c, json_t *v, ir_action *a)
+static void mg_constraint(pctx *c, json_t *v, void *action)
 {
+    ir_action *a = action;
     if (need_object(c, v)) return;
     json_t *joint = member(v, "joint"), *m;
     if (!json_is_string(joint)) {
@@ -1161,8 +1159,16 @@ static void mg_constraint(pctx *c, json_t *v, ir_action *a)
     }
 }
 
-static void mg_event(pctx *c, json_t *v, const char *label, ir_action *a)
+/* An annotation's events: they share its keyframe label. */
+typedef struct {
+    const char *label;
+    ir_action *action;
+} mg_labelled;
+
+static void mg_event(pctx *c, json_t *v, void *ctx)
 {
+    const char *label = ((const mg_labelled *)ctx)->label;
+    ir_action *a = ((const mg_labelled *)ctx)->action;
     if (need_object(c, v)) return;
     json_t *name = member(v, "event"), *params = member(v, "parameters");
     int kind = json_is_string(name) ? name_index(json_string_value(name), event_names, 2) : -1;
@@ -1200,32 +1206,24 @@ static void mg_event(pctx *c, json_t *v, const char *label, ir_action *a)
     }
 }
 
-static void mg_annotation(pctx *c, json_t *v, ir_action *a)
+static void mg_annotation(pctx *c, json_t *v, void *action)
 {
+    ir_action *a = action;
     if (need_object(c, v)) return;
-    json_t *label = member(v, "keyframe"), *list = member(v, "annotations");
+    json_t *label = member(v, "keyframe");
     if (!json_is_string(label)) {
         size_t mark = path_key(c, "keyframe");
         perr(c, label ? label : v, label ? "expected a string" : "missing");
         path_restore(c, mark);
         return;
     }
-    if (!list) return;
-    size_t mark = path_key(c, "annotations");
-    if (!json_is_array(list)) {
-        perr(c, list, "expected an array");
-    } else {
-        for (size_t i = 0; i < json_array_size(list); i++) {
-            size_t m2 = path_index(c, i);
-            mg_event(c, json_array_get(list, i), json_string_value(label), a);
-            path_restore(c, m2);
-        }
-    }
-    path_restore(c, mark);
+    mg_labelled events = {json_string_value(label), a};
+    each_element(c, v, "annotations", &events, mg_event);
 }
 
-static void mg_elementary_action(pctx *c, json_t *v, ir_plan *p)
+static void mg_elementary_action(pctx *c, json_t *v, void *plan)
 {
+    ir_plan *p = plan;
     if (need_object(c, v)) return;
     json_t *name = member(v, "action");
     ir_action_kind kind;
@@ -1294,17 +1292,8 @@ static void parse_mg(pctx *c, json_t *root, ir_plan *p)
         }
         path_restore(c, mark);
     }
-    json_t *actions = member(root, "elementaryActions");
     size_t mark = path_key(c, "elementaryActions");
-    if (!json_is_array(actions)) {
-        perr(c, actions, "expected an array");
-    } else {
-        for (size_t i = 0; i < json_array_size(actions); i++) {
-            size_t m2 = path_index(c, i);
-            mg_elementary_action(c, json_array_get(actions, i), p);
-            path_restore(c, m2);
-        }
-    }
+    each_item(c, member(root, "elementaryActions"), p, mg_elementary_action);
     path_restore(c, mark);
 }
 

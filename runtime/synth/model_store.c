@@ -129,6 +129,14 @@ static int prepare(store *s, sqlite3_stmt **st, const char *sql)
     return sqlite3_prepare_v2(s->db, sql, -1, st, NULL) == SQLITE_OK ? 0 : db_error(s, "prepare");
 }
 
+/* A query about one primitive: its single parameter is the primitive index. */
+static int prepare_prim(store *s, sqlite3_stmt **st, const char *sql, int prim)
+{
+    if (prepare(s, st, sql)) return -1;
+    sqlite3_bind_int(*st, 1, prim);
+    return 0;
+}
+
 /* ------------------------------------------------------------ save */
 
 static int save_skeleton(store *s, const motion_model *m)
@@ -396,11 +404,11 @@ static int parse_type(const char *t, model_prim_type *out)
 static int load_arrays(store *s, model_primitive *p, int i)
 {
     sqlite3_stmt *st;
-    if (prepare(s, &st,
-                "SELECT m.part, m.data, b.ncomp, b.data FROM mean m JOIN basis b USING(prim, part)"
-                " WHERE prim = ? ORDER BY m.part"))
+    if (prepare_prim(s, &st,
+                     "SELECT m.part, m.data, b.ncomp, b.data FROM mean m JOIN basis b USING(prim, part)"
+                     " WHERE prim = ? ORDER BY m.part",
+                     i))
         return -1;
-    sqlite3_bind_int(st, 1, i);
     int rc = 0, seen = 0;
     while (!rc && sqlite3_step(st) == SQLITE_ROW) {
         const char *part = (const char *)sqlite3_column_text(st, 0);
@@ -427,8 +435,7 @@ static int load_labels_gmm(store *s, model_primitive *p, int i)
 {
     sqlite3_stmt *st;
     int rc = 0;
-    if (prepare(s, &st, "SELECT name, time FROM label WHERE prim = ? ORDER BY idx")) return -1;
-    sqlite3_bind_int(st, 1, i);
+    if (prepare_prim(s, &st, "SELECT name, time FROM label WHERE prim = ? ORDER BY idx", i)) return -1;
     while (!rc && sqlite3_step(st) == SQLITE_ROW) {
         if (p->nlabels >= MODEL_MAX_LABELS) {
             rc = diag_error(s->d, s->file, 0, 0, "model store: primitive %s has too many labels", p->name);
@@ -442,8 +449,8 @@ static int load_labels_gmm(store *s, model_primitive *p, int i)
     if (rc) return -1;
     gmm *g = &p->density;
     int c = 0;
-    if (prepare(s, &st, "SELECT component, weight, mean, chol FROM gmm WHERE prim = ? ORDER BY component")) return -1;
-    sqlite3_bind_int(st, 1, i);
+    if (prepare_prim(s, &st, "SELECT component, weight, mean, chol FROM gmm WHERE prim = ? ORDER BY component", i))
+        return -1;
     while (!rc && sqlite3_step(st) == SQLITE_ROW) {
         if (c >= g->k || sqlite3_column_int(st, 0) != c) {
             rc = diag_error(s->d, s->file, 0, 0, "model store: primitive %s: GMM rows do not match", p->name);
@@ -463,24 +470,22 @@ static int load_tree(store *s, model_primitive *p, int i, int nnodes)
 {
     sqlite3_stmt *st;
     int dim = model_latent_dim(p), nsamples = 0, rc = 0, n = 0;
-    if (prepare(s, &st, "SELECT nsamples FROM tree_samples WHERE prim = ?")) return -1;
-    sqlite3_bind_int(st, 1, i);
+    if (prepare_prim(s, &st, "SELECT nsamples FROM tree_samples WHERE prim = ?", i)) return -1;
     if (sqlite3_step(st) == SQLITE_ROW) nsamples = sqlite3_column_int(st, 0);
     sqlite3_finalize(st);
     if (nsamples < 1 || nsamples > 10000000)
         return diag_error(s->d, s->file, 0, 0, "model store: primitive %s: %d tree samples", p->name, nsamples);
     cluster_tree *t = &p->tree;
     if (cluster_tree_alloc(t, nnodes, nsamples, dim, s->d)) return -1;
-    if (prepare(s, &st, "SELECT data FROM tree_samples WHERE prim = ?")) return -1;
-    sqlite3_bind_int(st, 1, i);
+    if (prepare_prim(s, &st, "SELECT data FROM tree_samples WHERE prim = ?", i)) return -1;
     rc = sqlite3_step(st) == SQLITE_ROW ? column_doubles(s, st, 0, t->samples, (size_t)nsamples * dim, "tree samples")
                                         : db_error(s, "tree samples");
     sqlite3_finalize(st);
-    if (rc || prepare(s, &st,
-                      "SELECT node, first_child, nchildren, first_sample, nsamples, mean FROM tree WHERE prim = ?"
-                      " ORDER BY node"))
+    if (rc || prepare_prim(s, &st,
+                           "SELECT node, first_child, nchildren, first_sample, nsamples, mean FROM tree WHERE prim = ?"
+                           " ORDER BY node",
+                           i))
         return -1;
-    sqlite3_bind_int(st, 1, i);
     while (!rc && sqlite3_step(st) == SQLITE_ROW) {
         if (n >= t->nnodes || sqlite3_column_int(st, 0) != n) {
             rc = diag_error(s->d, s->file, 0, 0, "model store: primitive %s: tree rows do not match", p->name);
@@ -503,11 +508,11 @@ static int load_tree(store *s, model_primitive *p, int i, int nnodes)
 static int load_stats(store *s, model_primitive *p, int i)
 {
     sqlite3_stmt *st;
-    if (prepare(s, &st,
-                "SELECT nsamples, gmm_k, aic, bic, mean_loglik, median_step_cm, median_heading_deg, median_frames,"
-                " ncontacts, contact_min, contact_max FROM statistics WHERE prim = ?"))
+    if (prepare_prim(s, &st,
+                     "SELECT nsamples, gmm_k, aic, bic, mean_loglik, median_step_cm, median_heading_deg, median_frames,"
+                     " ncontacts, contact_min, contact_max FROM statistics WHERE prim = ?",
+                     i))
         return -1;
-    sqlite3_bind_int(st, 1, i);
     int rc;
     if (sqlite3_step(st) != SQLITE_ROW) {
         rc = diag_error(s->d, s->file, 0, 0, "model store: primitive %s has no statistics", p->name);

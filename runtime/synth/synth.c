@@ -67,6 +67,8 @@ typedef struct {
     bspline *spatial, *temporal;
     double *lo, *hi; /* [dim] latent bounds */
     double *node_ll, *sample_ll; /* GMM log density of the tree's points, NAN until needed */
+    double *node_turn, *sample_turn; /* their facing change (prim_turn), NAN until needed */
+    double *mean0, *M0, *mean1, *M1; /* lin_at the first and last frame, NULL until needed */
 } prim_aux;
 
 /* The output under construction. */
@@ -95,6 +97,7 @@ typedef struct synth_ctx {
     int facing_joints[4]; /* left/right hip, left/right shoulder (-1: use the hips' heading) */
     int nfacing_params, facing_params[64]; /* frame parameters the body facing depends on */
     int nfacing_chain, facing_chain[SKEL_MAX_JOINTS]; /* those joints and the facing joints, parents first */
+    unsigned char facing_rot[SKEL_MAX_JOINTS]; /* per chain entry: its global rotation is used */
     synth_stats st;
     ik_rig rig;
     int has_rig;
@@ -219,6 +222,7 @@ typedef struct {
     unsigned mask;
     double sigma;
     double *mean, *M; /* params at the label's canonical time */
+    int *chain, nchain; /* the joint and its ancestors, parents first: all its position depends on */
     double u;         /* that time */
     int has_time;
     double frame;     /* the clip frame (from the primitive's start) the label should fall on */
@@ -230,8 +234,8 @@ typedef struct {
     int prim, dim, nsp, nd;
     vec3 anchor;       /* world hips floor point where the primitive starts */
     double heading;    /* its placement heading */
-    /* root translation and rotation rows at the start and end (params 0..2 and root quat) */
-    double *mean0, *M0, *mean1, *M1;
+    /* the linear maps at the start and end (the primitive's, shared) */
+    const double *mean0, *M0, *mean1, *M1;
     /* step target */
     int has_pos;
     double tx, tz, sigma_pos;
@@ -242,7 +246,7 @@ typedef struct {
     key_term keys[MAX_KEYS];
     /* seam: params at canonical time u1 (clip frame 1) */
     int has_seam;
-    const seam_state *seam;
+    const seam_state *seam; /* read only while the guess sets the seam term up */
     double *mean_u1, *M_u1;
     /* the seam residual is affine in s; the solver gets its compressed form
      * L^T s + w with L L^T = A^T A (A its Jacobian), |.|^2 + seam_c = |A s + b|^2 */
@@ -253,8 +257,8 @@ typedef struct {
     double *mu;
     /* scratch */
     double *params, *params1;
-    vec3 *trans, *gpos;
-    quat *rot, *grot;
+    vec3 *gpos;
+    quat *grot;
 } prim_problem;
 
 static void *xcalloc(size_t n, size_t size, int *ok)
@@ -266,10 +270,6 @@ static void *xcalloc(size_t n, size_t size, int *ok)
 
 static void problem_free(prim_problem *pp)
 {
-    free(pp->mean0);
-    free(pp->M0);
-    free(pp->mean1);
-    free(pp->M1);
     free(pp->mean_u1);
     free(pp->M_u1);
     free(pp->seam_L);
@@ -277,13 +277,12 @@ static void problem_free(prim_problem *pp)
     for (int k = 0; k < pp->nkeys; k++) {
         free(pp->keys[k].mean);
         free(pp->keys[k].M);
+        free(pp->keys[k].chain);
     }
     free(pp->linv);
     free(pp->params);
     free(pp->params1);
-    free(pp->trans);
     free(pp->gpos);
-    free(pp->rot);
     free(pp->grot);
     memset(pp, 0, sizeof *pp);
 }
@@ -301,23 +300,37 @@ static int problem_init(prim_problem *pp, synth_ctx *c, int prim, vec3 anchor, d
     pp->heading = heading;
     int ok = 1;
     size_t nd = (size_t)pp->nd, nm = nd * pp->nsp;
-    pp->mean0 = xcalloc(nd, sizeof(double), &ok);
-    pp->M0 = xcalloc(nm, sizeof(double), &ok);
-    pp->mean1 = xcalloc(nd, sizeof(double), &ok);
-    pp->M1 = xcalloc(nm, sizeof(double), &ok);
     pp->linv = xcalloc((size_t)pp->dim * pp->dim, sizeof(double), &ok);
     pp->params = xcalloc(nd, sizeof(double), &ok);
     pp->params1 = xcalloc(nd, sizeof(double), &ok);
-    pp->trans = xcalloc((size_t)c->nj, sizeof(vec3), &ok);
     pp->gpos = xcalloc((size_t)c->nj, sizeof(vec3), &ok);
-    pp->rot = xcalloc((size_t)c->nj, sizeof(quat), &ok);
     pp->grot = xcalloc((size_t)c->nj, sizeof(quat), &ok);
     if (!ok) {
         problem_free(pp);
         return diag_error(c->d, NULL, 0, 0, "out of memory");
     }
-    lin_at(c, prim, 0, pp->mean0, pp->M0);
-    lin_at(c, prim, p->nframes - 1, pp->mean1, pp->M1);
+    prim_aux *ax = &c->aux[prim];
+    if (!ax->M1) {
+        ax->mean0 = xcalloc(nd, sizeof(double), &ok);
+        ax->M0 = xcalloc(nm, sizeof(double), &ok);
+        ax->mean1 = xcalloc(nd, sizeof(double), &ok);
+        ax->M1 = xcalloc(nm, sizeof(double), &ok);
+        if (!ok) {
+            free(ax->mean0);
+            free(ax->M0);
+            free(ax->mean1);
+            free(ax->M1);
+            ax->mean0 = ax->M0 = ax->mean1 = ax->M1 = NULL;
+            problem_free(pp);
+            return diag_error(c->d, NULL, 0, 0, "out of memory");
+        }
+        lin_at(c, prim, 0, ax->mean0, ax->M0);
+        lin_at(c, prim, p->nframes - 1, ax->mean1, ax->M1);
+    }
+    pp->mean0 = ax->mean0;
+    pp->M0 = ax->M0;
+    pp->mean1 = ax->mean1;
+    pp->M1 = ax->M1;
     return 0;
 }
 
@@ -328,13 +341,20 @@ static int problem_add_key(prim_problem *pp, int joint, ir_point target, double 
     int ok = 1;
     k->mean = xcalloc((size_t)pp->nd, sizeof(double), &ok);
     k->M = xcalloc((size_t)pp->nd * pp->nsp, sizeof(double), &ok);
+    k->chain = xcalloc((size_t)pp->c->nj, sizeof(int), &ok);
     if (!ok) {
         free(k->mean);
         free(k->M);
+        free(k->chain);
         return diag_error(pp->c->d, NULL, 0, 0, "out of memory");
     }
     pp->nkeys++;
     k->joint = joint;
+    const skeleton *sk = &pp->c->m->skel;
+    k->nchain = 0;
+    for (int j = joint; j >= 0; j = sk->joints[j].parent) k->nchain++;
+    int at = k->nchain;
+    for (int j = joint; j >= 0; j = sk->joints[j].parent) k->chain[--at] = j;
     k->target = target.p;
     k->mask = target.mask;
     k->sigma = sigma;
@@ -368,7 +388,8 @@ static int problem_set_seam(prim_problem *pp, const double *x)
     pp->M_u1 = xcalloc((size_t)pp->nd * nsp, sizeof(double), &ok);
     pp->seam_L = xcalloc((size_t)nsp * nsp, sizeof(double), &ok);
     pp->seam_w = xcalloc((size_t)nsp, sizeof(double), &ok);
-    double *J = xcalloc((size_t)n * dim, sizeof(double), &ok), *r = xcalloc((size_t)n, sizeof(double), &ok);
+    double *J = malloc((size_t)n * dim * sizeof *J), *r = malloc((size_t)n * sizeof *r); /* res_seam fills them */
+    if (!J || !r) ok = 0;
     if (!ok) {
         free(J);
         free(r);
@@ -509,24 +530,21 @@ static int res_pos(void *user, const double *const *params, double *r, double **
     return 0;
 }
 
-/* Body facing of a pose given by frame parameters (the primitive's own frame). */
-static double params_facing(const prim_problem *pp, const double *params)
+/* Body facing of a pose given by frame parameters (the primitive's own frame):
+ * forward kinematics of just the joints the facing needs, from facing_chain[from]
+ * on (the entries before it must hold this pose's values already). */
+static double params_facing(const prim_problem *pp, const double *params, int from)
 {
     const synth_ctx *c = pp->c;
     const skeleton *sk = &c->m->skel;
-    /* forward kinematics of just the joints the facing needs */
-    for (int i = 0; i < c->nfacing_chain; i++) {
+    for (int i = from; i < c->nfacing_chain; i++) {
         int j = c->facing_chain[i], par = sk->joints[j].parent;
+        vec3 t = j == c->root ? vec3_make(100.0 * params[0], 100.0 * params[1], 100.0 * params[2]) : sk->joints[j].offset;
+        pp->gpos[j] = par < 0 ? t : vec3_add(pp->gpos[par], quat_rotate(pp->grot[par], t));
+        if (!c->facing_rot[i]) continue;
         const double *q = params + 3 + 4 * j;
         quat r = quat_normalize(quat_make(q[0], q[1], q[2], q[3]));
-        vec3 t = j == c->root ? vec3_make(100.0 * params[0], 100.0 * params[1], 100.0 * params[2]) : sk->joints[j].offset;
-        if (par < 0) {
-            pp->gpos[j] = t;
-            pp->grot[j] = r;
-        } else {
-            pp->gpos[j] = vec3_add(pp->gpos[par], quat_rotate(pp->grot[par], t));
-            pp->grot[j] = quat_mul(pp->grot[par], r);
-        }
+        pp->grot[j] = par < 0 ? r : quat_mul(pp->grot[par], r);
     }
     return body_facing(c, pp->gpos, pp->grot);
 }
@@ -547,16 +565,29 @@ static double prim_turn_grad(const prim_problem *pp, const double *s, double *gr
         const double *row = pp->M1 + (size_t)i * nsp;
         for (int j = 0; j < nsp; j++) q[i] += row[j] * s[j];
     }
-    double t = params_facing(pp, q);
+    double t = params_facing(pp, q, 0);
     if (!grad) return t;
     for (int j = 0; j < pp->dim; j++) grad[j] = 0;
-    for (int f = 0; f < c->nfacing_params; f++) {
+    /* a parameter of facing_chain[at] moves that joint and the ones after it only:
+     * those are redone for the perturbed pose and then restored */
+    vec3 gpos[SKEL_MAX_JOINTS];
+    quat grot[SKEL_MAX_JOINTS];
+    for (int k = 0; k < c->nfacing_chain; k++) {
+        gpos[k] = pp->gpos[c->facing_chain[k]];
+        grot[k] = pp->grot[c->facing_chain[k]];
+    }
+    for (int f = 0, at = 0; f < c->nfacing_params; f++) {
         int i = c->facing_params[f];
+        while (c->facing_chain[at] != (i - 3) / 4) at++; /* both in joint order */
         /* forward differences: the map is smooth and the quaternion entries are O(1) */
         double keep = q[i], h = 1e-7;
         q[i] = keep + h;
-        double dq = wrap_angle(params_facing(pp, q) - t) / h;
+        double dq = wrap_angle(params_facing(pp, q, at) - t) / h;
         q[i] = keep;
+        for (int k = at; k < c->nfacing_chain; k++) {
+            pp->gpos[c->facing_chain[k]] = gpos[k];
+            pp->grot[c->facing_chain[k]] = grot[k];
+        }
         const double *row = pp->M1 + (size_t)i * nsp;
         for (int j = 0; j < nsp; j++) grad[j] += dq * row[j];
     }
@@ -565,12 +596,18 @@ static double prim_turn_grad(const prim_problem *pp, const double *s, double *gr
 
 static double prim_turn(const prim_problem *pp, const double *s) { return prim_turn_grad(pp, s, NULL); }
 
+/* The facing residual of a step turning the body by turn. */
+static double face_residual(const prim_problem *pp, double turn)
+{
+    double k = SYNTH_FACING_CM_PER_RAD / pp->sigma_face;
+    return wrap_angle(pp->heading + turn - pp->tface) * k;
+}
+
 static int res_face(void *user, const double *const *params, double *r, double **jac)
 {
     const prim_problem *pp = user;
     double k = SYNTH_FACING_CM_PER_RAD / pp->sigma_face;
-    double t = prim_turn_grad(pp, params[0], jac && jac[0] ? jac[0] : NULL);
-    r[0] = wrap_angle(pp->heading + t - pp->tface) * k;
+    r[0] = face_residual(pp, prim_turn_grad(pp, params[0], jac && jac[0] ? jac[0] : NULL));
     if (jac && jac[0])
         for (int j = 0; j < pp->dim; j++) jac[0][j] *= k;
     return 0;
@@ -659,22 +696,48 @@ static int res_seam(void *user, const double *const *params, double *r, double *
     return 0;
 }
 
-/* World position of a keyframe joint at its label. */
+/* Frame parameter row `row` of the affine map mean + M s (apply_lin's value for it). */
+static double lin_row(const double *mean, const double *M, int nsp, int row, const double *s)
+{
+    double v = mean[row];
+    const double *m = M + (size_t)row * nsp;
+    for (int j = 0; j < nsp; j++) v += m[j] * s[j];
+    return v;
+}
+
+/* World position of a keyframe joint at its label: the placed pose's forward
+ * kinematics along the joint's chain only (the same values as the whole pose's). */
 static vec3 key_position(const prim_problem *pp, const key_term *k, const double *s)
 {
     const synth_ctx *c = pp->c;
-    apply_lin(k->mean, k->M, pp->nd, pp->nsp, s, pp->params);
-    model_params_to_pose(c->m, pp->params, pp->trans, pp->rot);
+    const skeleton *sk = &c->m->skel;
+    int nsp = pp->nsp;
     double x0 = 100.0 * pp->mean0[0], z0 = 100.0 * pp->mean0[2];
-    for (int j = 0; j < pp->nsp; j++) {
+    for (int j = 0; j < nsp; j++) {
         x0 += 100.0 * pp->M0[j] * s[j];
-        z0 += 100.0 * pp->M0[2 * pp->nsp + j] * s[j];
+        z0 += 100.0 * pp->M0[2 * nsp + j] * s[j];
     }
-    vec3 t = pp->trans[c->root];
-    vec3 w = rot_y(pp->heading, vec3_make(t.x - x0, t.y, t.z - z0));
-    pp->trans[c->root] = vec3_add(w, pp->anchor);
-    pp->rot[c->root] = quat_mul(quat_from_axis_angle(vec3_make(0, 1, 0), pp->heading), pp->rot[c->root]);
-    fk_pose(&c->m->skel, pp->trans, pp->rot, pp->gpos, NULL);
+    quat qy = quat_from_axis_angle(vec3_make(0, 1, 0), pp->heading);
+    for (int i = 0; i < k->nchain; i++) {
+        int j = k->chain[i], par = sk->joints[j].parent, o = 3 + 4 * j;
+        double q[4];
+        for (int a = 0; a < 4; a++) q[a] = lin_row(k->mean, k->M, nsp, o + a, s);
+        quat r = quat_normalize(quat_make(q[0], q[1], q[2], q[3]));
+        vec3 t = sk->joints[j].offset;
+        if (j == c->root) {
+            vec3 tr = vec3_make(lin_row(k->mean, k->M, nsp, 0, s) * 100.0, lin_row(k->mean, k->M, nsp, 1, s) * 100.0,
+                                lin_row(k->mean, k->M, nsp, 2, s) * 100.0);
+            t = vec3_add(rot_y(pp->heading, vec3_make(tr.x - x0, tr.y, tr.z - z0)), pp->anchor);
+            r = quat_mul(qy, r);
+        }
+        if (par < 0) {
+            pp->gpos[j] = t;
+            pp->grot[j] = r;
+        } else {
+            pp->gpos[j] = vec3_add(pp->gpos[par], quat_rotate(pp->grot[par], t));
+            pp->grot[j] = quat_mul(pp->grot[par], r);
+        }
+    }
     return pp->gpos[k->joint];
 }
 
@@ -694,9 +757,9 @@ static int res_keys(void *user, const double *const *params, double *r, double *
     return 0;
 }
 
-/* Half the sum of squared residuals of every term (the solver's cost). */
-/* The objective with a known GMM log density of s (NAN: compute it). */
-static double problem_cost_ll(const prim_problem *pp, const double *s, double ll)
+/* Half the sum of squared residuals of every term (the solver's cost), with
+ * a known GMM log density and facing change of s (NAN: compute them). */
+static double problem_cost_known(const prim_problem *pp, const double *s, double ll, double turn)
 {
     double r[4 * MAX_KEYS + 2], cost = 0;
     const double *pv[1] = {s};
@@ -705,8 +768,8 @@ static double problem_cost_ll(const prim_problem *pp, const double *s, double ll
         cost += r[0] * r[0] + r[1] * r[1];
     }
     if (pp->has_face) {
-        res_face((void *)pp, pv, r, NULL);
-        cost += r[0] * r[0];
+        double rf = face_residual(pp, isnan(turn) ? prim_turn(pp, s) : turn);
+        cost += rf * rf;
     }
     if (pp->nkeys) {
         res_keys((void *)pp, pv, r, NULL);
@@ -724,11 +787,12 @@ static double problem_cost_ll(const prim_problem *pp, const double *s, double ll
     return 0.5 * cost;
 }
 
-static double problem_cost(const prim_problem *pp, const double *s) { return problem_cost_ll(pp, s, NAN); }
+static double problem_cost(const prim_problem *pp, const double *s) { return problem_cost_known(pp, s, NAN, NAN); }
 
 /* The search's cost.  Tree points (node means, samples) are fixed, so their GMM
- * log densities are computed once per primitive and kept (the search visits the
- * same nodes step after step); x is recognised by its address in the tree. */
+ * log densities and facing changes (which do not depend on the placement) are
+ * computed once per primitive and kept (the search visits the same nodes step
+ * after step); x is recognised by its address in the tree. */
 static double tree_cost(const double *x, int dim, void *user)
 {
     const prim_problem *pp = user;
@@ -736,11 +800,18 @@ static double tree_cost(const double *x, int dim, void *user)
     const cluster_tree *t = &pp->c->m->prims[pp->prim].tree;
     uintptr_t a = (uintptr_t)x, m0 = (uintptr_t)t->means, s0 = (uintptr_t)t->samples;
     size_t row = (size_t)dim * sizeof *x;
-    double *slot = NULL;
-    if (a >= m0 && a < m0 + (size_t)t->nnodes * row) slot = &ax->node_ll[(a - m0) / row];
-    else if (a >= s0 && a < s0 + (size_t)t->nsamples * row) slot = &ax->sample_ll[(a - s0) / row];
-    if (slot && isnan(*slot)) *slot = gmm_log_density(&pp->c->m->prims[pp->prim].density, x, pp->c->gmm_scratch);
-    return problem_cost_ll(pp, x, slot ? *slot : NAN);
+    double *ll = NULL, *turn = NULL;
+    if (a >= m0 && a < m0 + (size_t)t->nnodes * row) {
+        ll = &ax->node_ll[(a - m0) / row];
+        turn = &ax->node_turn[(a - m0) / row];
+    } else if (a >= s0 && a < s0 + (size_t)t->nsamples * row) {
+        ll = &ax->sample_ll[(a - s0) / row];
+        turn = &ax->sample_turn[(a - s0) / row];
+    }
+    if (!ll) return problem_cost(pp, x);
+    if (isnan(*ll)) *ll = gmm_log_density(&pp->c->m->prims[pp->prim].density, x, pp->c->gmm_scratch);
+    if (pp->has_face && isnan(*turn)) *turn = prim_turn(pp, x);
+    return problem_cost_known(pp, x, *ll, *turn);
 }
 
 /* Initial guess: the cheapest of the heaviest GMM mean, a cluster-tree beam
@@ -1340,7 +1411,8 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
     if (!isfinite(min_step)) min_step = 5;
     int max_steps = (int)(pa.length / min_step) * 2 + 8;
     plan_step *steps = calloc((size_t)max_steps, sizeof *steps);
-    seam_state *seams = calloc((size_t)max_steps + 1, sizeof *seams);
+    /* the seam the next step continues from (nsteps even: [0]) and the one after it */
+    seam_state *seams = malloc(2 * sizeof *seams);
     double *step_time = calloc((size_t)max_steps, sizeof *step_time);
     int nsteps = 0, rc = steps && seams && step_time ? 0 : diag_error(c->d, NULL, 0, 0, "out of memory");
     vec3 pos = c->pos;
@@ -1388,7 +1460,7 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
                     if (keep_facing) tface = end_face;
                     if (!isfinite(tface)) tface = heading;
                 }
-                const seam_state *ss = (nsteps > 0 || c->out.n > 0) ? &seams[nsteps] : NULL;
+                const seam_state *ss = (nsteps > 0 || c->out.n > 0) ? &seams[nsteps % 2] : NULL;
                 if (guess_step(c, opt.idx[i], pos, heading, ss, tx, tz, tface,
                                final ? SYNTH_SIGMA_END_CM : SYNTH_SIGMA_STEP_CM, &cands[ncand], &costs[ncand])) {
                     rc = -1;
@@ -1417,7 +1489,7 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
         if (rc || !have) break;
         step_time[nsteps] = now_s() - t_step;
         steps[nsteps] = best;
-        if (seam_from_plan(c, &best.pp, best.x, &seams[nsteps + 1])) rc = -1;
+        if (seam_from_plan(c, &best.pp, best.x, &seams[(nsteps + 1) % 2])) rc = -1;
         double dx, dz;
         step_delta(&best.pp, best.x, &dx, &dz);
         vec3 d = rot_y(heading, vec3_make(dx, 0, dz));
@@ -1829,6 +1901,12 @@ static void ctx_free(synth_ctx *c)
             free(c->aux[i].hi);
             free(c->aux[i].node_ll);
             free(c->aux[i].sample_ll);
+            free(c->aux[i].node_turn);
+            free(c->aux[i].sample_turn);
+            free(c->aux[i].mean0);
+            free(c->aux[i].M0);
+            free(c->aux[i].mean1);
+            free(c->aux[i].M1);
         }
     free(c->aux);
     model_decoder_destroy(c->dec);
@@ -1875,12 +1953,14 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
         ax->hi = xcalloc((size_t)dim, sizeof(double), &ok);
         ax->node_ll = xcalloc((size_t)p->tree.nnodes, sizeof(double), &ok);
         ax->sample_ll = xcalloc((size_t)p->tree.nsamples, sizeof(double), &ok);
+        ax->node_turn = xcalloc((size_t)p->tree.nnodes, sizeof(double), &ok);
+        ax->sample_turn = xcalloc((size_t)p->tree.nsamples, sizeof(double), &ok);
         if (!ax->spatial || !ax->temporal || !ok) {
             ok = 0;
             break;
         }
-        for (int k = 0; k < p->tree.nnodes; k++) ax->node_ll[k] = NAN;
-        for (int k = 0; k < p->tree.nsamples; k++) ax->sample_ll[k] = NAN;
+        for (int k = 0; k < p->tree.nnodes; k++) ax->node_ll[k] = ax->node_turn[k] = NAN;
+        for (int k = 0; k < p->tree.nsamples; k++) ax->sample_ll[k] = ax->sample_turn[k] = NAN;
         /* the latent box: every component's mean +- SYNTH_LATENT_BOUND_SD standard deviations */
         const gmm *g = &p->density;
         for (int k = 0; k < dim; k++) {
@@ -1940,6 +2020,13 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
     for (int k = 0; have && k < 4; k++) used[c->facing_joints[k]] = 1;
     for (int j = 0; j < c->nj; j++)
         if (used[j]) c->facing_chain[c->nfacing_chain++] = j;
+    /* rotations needed: of the chain's inner joints, and the hips' when the facing is theirs */
+    for (int i = 0; i < c->nfacing_chain; i++) {
+        int j = c->facing_chain[i];
+        c->facing_rot[i] = !have && j == c->root;
+        for (int k = i + 1; k < c->nfacing_chain; k++)
+            c->facing_rot[i] |= m->skel.joints[c->facing_chain[k]].parent == j;
+    }
     return 0;
 }
 

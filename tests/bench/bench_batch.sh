@@ -9,6 +9,7 @@ set -euo pipefail
 : "${MOTIONC:?}" "${MOCAP_DIR:?}"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/../support/e2e_lib.sh"
 
 "$MOTIONC" train examples/models/default.train -o "$work/default.model" --mocap "$MOCAP_DIR" --quiet
 
@@ -16,17 +17,7 @@ cell=$work/pick-place-cell station=$work/screw-station
 mkdir -p "$cell" "$station"
 cp examples/pick-place-cell/plan.wi "$cell/example.wi"
 cp examples/screw-station/plan.wi "$station/example.wi"
-cat > "$cell/aisle.wi" <<'EOF'
-walk to the rack via the aisle.
-walk to the workbench via the aisle facing the monitor.
-EOF
-cat > "$cell/shelf.wi" <<'EOF'
-walk to the rack via the aisle.
-pick the bolt M8 from the middle shelf.
-put it on the top shelf.
-walk to the entrance via the aisle.
-wait 1 s.
-EOF
+write_cell_plans "$cell"
 cat > "$cell/bins.wi" <<'EOF'
 walk to bin 1 via the aisle.
 pick up the bolt M6 from bin 1 with the right hand.
@@ -40,12 +31,7 @@ pick the small box from the top shelf.
 put it on the bottom shelf.
 walk to the entrance via the aisle facing 0°.
 EOF
-cat > "$station/bearing.wi" <<'EOF'
-walk to the assembly table via the aisle.
-pick up the bearing with the right hand.
-put it on the parts tray.
-walk to the door.
-EOF
+write_station_plan "$station"
 cat > "$station/tool.wi" <<'EOF'
 walk to the tool holder.
 pick the screwdriver with the right hand.

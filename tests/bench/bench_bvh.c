@@ -12,6 +12,7 @@
 
 #include "runtime/core/bvh.h"
 #include "runtime/core/fileio.h"
+#include "tests/bench/benchutil.h"
 
 #define PASSES 5
 
@@ -20,22 +21,7 @@ typedef struct {
     size_t len;
 } clip;
 
-static double clock_s(clockid_t id)
-{
-    struct timespec ts;
-    clock_gettime(id, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-static double now(void) { return clock_s(CLOCK_MONOTONIC); }
-/* CPU time of this thread: the one-core figure, less disturbed by other load. */
-static double cpu_now(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
-
 static int by_path(const void *a, const void *b) { return strcmp(((const clip *)a)->path, ((const clip *)b)->path); }
-static int by_value(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* Appends the .bvh paths of dir to *clips. */
 static int list_dir(const char *dir, clip **clips, size_t *n, size_t *cap)
@@ -85,7 +71,7 @@ int main(void)
     diag_sink d;
     diag_sink_init(&d);
     size_t bytes = 0;
-    double t0 = now();
+    double t0 = bench_wall_s();
     for (size_t i = 0; i < n; i++) {
         if (file_read_all(clips[i].path, BVH_MAX_FILE_BYTES, &clips[i].text, &clips[i].len, &d)) {
             diag_print(&d, stderr);
@@ -93,14 +79,14 @@ int main(void)
         }
         bytes += clips[i].len;
     }
-    double read_s = now() - t0;
+    double read_s = bench_wall_s() - t0;
 
     double rate[PASSES], cpu_rate[PASSES];
     long frames = 0;
     for (int pass = 0; pass < PASSES; pass++) {
         frames = 0;
-        t0 = now();
-        double c0 = cpu_now();
+        t0 = bench_wall_s();
+        double c0 = bench_thread_cpu_s();
         for (size_t i = 0; i < n; i++) {
             skeleton s;
             motion m;
@@ -112,11 +98,11 @@ int main(void)
             skel_free(&s);
             motion_free(&m);
         }
-        rate[pass] = (double)bytes / 1e6 / (now() - t0);
-        cpu_rate[pass] = (double)bytes / 1e6 / (cpu_now() - c0);
+        rate[pass] = (double)bytes / 1e6 / (bench_wall_s() - t0);
+        cpu_rate[pass] = (double)bytes / 1e6 / (bench_thread_cpu_s() - c0);
     }
-    qsort(rate, PASSES, sizeof rate[0], by_value);
-    qsort(cpu_rate, PASSES, sizeof cpu_rate[0], by_value);
+    qsort(rate, PASSES, sizeof rate[0], bench_by_value);
+    qsort(cpu_rate, PASSES, sizeof cpu_rate[0], bench_by_value);
 
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
@@ -130,9 +116,9 @@ int main(void)
         skeleton s;
         motion m;
         if (bvh_parse(clips[i].path, clips[i].text, clips[i].len, &s, &m, &d)) return 1;
-        t0 = now();
+        t0 = bench_wall_s();
         if (bvh_write(sink, &s, &m)) return 1;
-        write_s += now() - t0;
+        write_s += bench_wall_s() - t0;
         values += (double)m.nframes * skel_channel_count(&s);
         skel_free(&s);
         motion_free(&m);

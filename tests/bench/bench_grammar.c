@@ -10,6 +10,7 @@
 #include <time.h>
 
 #include "grammar/grammar.h"
+#include "tests/bench/benchutil.h"
 
 #define PASSES 5
 #define INSTRUCTIONS 100000
@@ -27,19 +28,6 @@ static const char *const forms[] = {
     "look at fixture A.",
     "wait 1.5 s.",
 };
-
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int by_value(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* The plan text; with broken, every 1111th instruction loses its place. */
 static char *make_plan(int broken, size_t *len)
@@ -66,15 +54,15 @@ static int run(const char *label, int broken)
         diag_sink d;
         diag_sink_init(&d);
         ast_plan *plan;
-        double t0 = cpu_now();
+        double t0 = bench_thread_cpu_s();
         grammar_parse("bench.wi", text, len, &d, &plan);
-        secs[p] = cpu_now() - t0;
+        secs[p] = bench_thread_cpu_s() - t0;
         count = plan ? plan->count : 0;
         errors = d.errors;
         ast_plan_free(plan);
         diag_sink_free(&d);
     }
-    qsort(secs, PASSES, sizeof secs[0], by_value);
+    qsort(secs, PASSES, sizeof secs[0], bench_by_value);
     double med = secs[PASSES / 2];
     printf("%-8s %7.2f MB  %7zu instructions  %6zu errors  %7.1f MB/s  %9.0f instructions/s\n", label,
            (double)len / 1e6, count, errors, (double)len / 1e6 / med, INSTRUCTIONS / med);

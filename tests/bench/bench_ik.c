@@ -14,22 +14,10 @@
 #include "runtime/core/bvh.h"
 #include "runtime/synth/footlock.h"
 #include "runtime/synth/ik.h"
+#include "tests/bench/benchutil.h"
 
 #define PASSES 5
 #define WALK "bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh"
-
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int by_value(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 int main(void)
 {
@@ -52,7 +40,7 @@ int main(void)
     double times[PASSES], worst = 0;
     long iterations = 0;
     for (int pass = 0; pass < PASSES && rc == 0; pass++) {
-        double t0 = cpu_now();
+        double t0 = bench_thread_cpu_s();
         for (int f = 0; f < m.nframes && rc == 0; f++) {
             vec3 g[SKEL_MAX_JOINTS];
             fk_frame(&s, &m, f, g, NULL);
@@ -67,9 +55,9 @@ int main(void)
                 worst = rep.position_error > worst ? rep.position_error : worst;
             }
         }
-        times[pass] = (cpu_now() - t0) / m.nframes;
+        times[pass] = (bench_thread_cpu_s() - t0) / m.nframes;
     }
-    qsort(times, PASSES, sizeof times[0], by_value);
+    qsort(times, PASSES, sizeof times[0], bench_by_value);
     if (rc == 0)
         printf("ik arm: %d frames, median %.3f ms/frame (CPU), %.1f iterations/frame, worst error %.4f cm\n", m.nframes,
                times[PASSES / 2] * 1e3, (double)iterations / m.nframes, worst);
@@ -85,10 +73,10 @@ int main(void)
                            .target = {.joint = hand, .has_position = 1,
                                       .position = vec3_add(g[hand], vec3_add(vec3_scale(rig.forward, 8), vec3_make(0, 10, 0)))}};
         ik_report rep;
-        double t0 = cpu_now();
+        double t0 = bench_thread_cpu_s();
         rc = ik_edit_clip(&rig, &edited, &c, 1, 15, NULL, &rep, &d);
         if (rc == 0)
-            printf("ik edit: 35 frames solved in %.3f ms, error %.4f cm\n", (cpu_now() - t0) * 1e3, rep.position_error);
+            printf("ik edit: 35 frames solved in %.3f ms, error %.4f cm\n", (bench_thread_cpu_s() - t0) * 1e3, rep.position_error);
     }
     footlock_leg legs[2];
     if (rc == 0) rc = footlock_leg_find(&s, FOOTLOCK_LEFT, &legs[0], &d) || footlock_leg_find(&s, FOOTLOCK_RIGHT, &legs[1], &d);
@@ -96,14 +84,14 @@ int main(void)
     if (rc == 0 && contact[0] && contact[1]) {
         footlock_options o;
         footlock_options_default(&o);
-        double t0 = cpu_now();
+        double t0 = bench_thread_cpu_s();
         rc = footlock_detect(&s, &m, &legs[0], &o, contact[0], &d) || footlock_detect(&s, &m, &legs[1], &o, contact[1], &d);
         const unsigned char *labels[2] = {contact[0], contact[1]};
         footlock_report rep;
         if (rc == 0) rc = footlock_apply(&s, &m, legs, 2, labels, &o, &rep, &d);
         if (rc == 0)
             printf("footlock: %d frames in %.3f ms (%.2f us/frame), %d plants, max error %.4f cm, hips drop %.2f cm\n",
-                   m.nframes, (cpu_now() - t0) * 1e3, (cpu_now() - t0) * 1e6 / m.nframes, rep.plants, rep.max_error_cm,
+                   m.nframes, (bench_thread_cpu_s() - t0) * 1e3, (bench_thread_cpu_s() - t0) * 1e6 / m.nframes, rep.plants, rep.max_error_cm,
                    rep.max_hips_drop_cm);
     }
     if (rc != 0) diag_print(&d, stderr);

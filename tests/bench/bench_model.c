@@ -13,15 +13,9 @@
 #include "runtime/core/rng.h"
 #include "runtime/offline/train.h"
 #include "runtime/synth/model_store.h"
+#include "tests/bench/benchutil.h"
 
 #define DECODES_PER_PRIM 500
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static int decode_throughput(const motion_model *m)
 {
@@ -33,7 +27,7 @@ static int decode_throughput(const motion_model *m)
     if (motion_init(&mo, 2000, m->skel.njoints, m->fps)) return -1;
     double *x = malloc(4096 * sizeof(double));
     long frames = 0;
-    double t0 = now();
+    double t0 = bench_wall_s();
     for (int p = 0; p < m->nprims; p++) {
         if (model_latent_dim(&m->prims[p]) > 4096) continue;
         for (int i = 0; i < DECODES_PER_PRIM; i++) {
@@ -42,7 +36,7 @@ static int decode_throughput(const motion_model *m)
             if (n > 0) frames += n;
         }
     }
-    double dt = now() - t0;
+    double dt = bench_wall_s() - t0;
     printf("decode: %ld frames of %d primitives in %.3f s = %.0f frames/s (goal >= 20000)\n", frames, m->nprims, dt,
            frames / dt);
     free(x);
@@ -61,9 +55,9 @@ int main(void)
     diag_sink d;
     diag_sink_init(&d);
     train_options o = {NULL, NULL, 2};
-    double t0 = now();
+    double t0 = bench_wall_s();
     int rc = train_model_file("examples/models/default.train", mocap, path, &o, NULL, &d);
-    double dt = now() - t0;
+    double dt = bench_wall_s() - t0;
     diag_print(&d, stderr);
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);

@@ -12,16 +12,10 @@
 #include "runtime/offline/cluster_tree_build.h"
 #include "runtime/offline/dtw.h"
 #include "runtime/offline/gmm_fit.h"
+#include "tests/bench/benchutil.h"
 
-static double clock_s(clockid_t id)
-{
-    struct timespec ts;
-    clock_gettime(id, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 /* CPU time too: on a shared machine wall time mostly measures the neighbours. */
-static double cpu_now(void) { return clock_s(CLOCK_PROCESS_CPUTIME_ID); }
+static double cpu_now(void) { return bench_clock_s(CLOCK_PROCESS_CPUTIME_ID); }
 
 static void bench_em(const char *label, const double *x, int n, int d)
 {
@@ -32,12 +26,12 @@ static void bench_em(const char *label, const double *x, int n, int d)
     gmm g;
     diag_sink dg;
     diag_sink_init(&dg);
-    double t = now(), cpu = cpu_now();
+    double t = bench_wall_s(), cpu = cpu_now();
     if (gmm_fit_select(x, n, d, &o, &g, rep, &nrep, &chosen, &dg)) {
         diag_print(&dg, stderr);
         exit(1);
     }
-    t = now() - t;
+    t = bench_wall_s() - t;
     cpu = cpu_now() - cpu;
     int iters = 0;
     for (int i = 0; i < nrep; i++) iters += rep[i].iterations;
@@ -79,12 +73,12 @@ int main(void)
     bspline_grid_init_uniform(&grid, b, F, NULL);
     double *y = malloc(sizeof(double) * F * DIMS), *coeffs = malloc(sizeof(double) * NB * DIMS);
     for (int i = 0; i < F * DIMS; i++) y[i] = rng_normal(&r);
-    double t = now();
+    double t = bench_wall_s();
     for (int c = 0; c < CLIPS; c++) bspline_grid_fit(&grid, y, DIMS, coeffs, NULL);
-    double t_fit = now() - t;
-    t = now();
+    double t_fit = bench_wall_s() - t;
+    t = bench_wall_s();
     for (int c = 0; c < CLIPS; c++) bspline_grid_eval(&grid, coeffs, DIMS, y);
-    double t_eval = now() - t;
+    double t_eval = bench_wall_s() - t;
     printf("bspline %d clips of %dx%d, n=%d: fit %.2f ms, decode %.2f ms (%.1f ns/frame)\n", CLIPS, F, DIMS, NB,
            1e3 * t_fit, 1e3 * t_eval, 1e9 * t_eval / (CLIPS * F));
     bspline_grid_free(&grid);
@@ -96,20 +90,20 @@ int main(void)
     for (int i = 0; i < NR * DD; i++) ref[i] = rng_normal(&r);
     for (int i = 0; i < NS * DD; i++) smp[i] = rng_normal(&r);
     dtw_result res;
-    t = now();
+    t = bench_wall_s();
     for (int c = 0; c < 20; c++) {
         dtw_align(ref, NR, smp, NS, DD, NULL, &res, NULL);
         dtw_result_free(&res);
     }
-    printf("dtw %dx%d frames of %d dims (default band): %.2f ms per alignment\n", NR, NS, DD, 1e3 * (now() - t) / 20);
+    printf("dtw %dx%d frames of %d dims (default band): %.2f ms per alignment\n", NR, NS, DD, 1e3 * (bench_wall_s() - t) / 20);
 
     /* Cluster tree from the mixture fitted on the 40-D data. */
     cluster_tree tree;
     cluster_tree_options to;
     cluster_tree_default_options(&to);
-    t = now();
+    t = bench_wall_s();
     cluster_tree_build_from_gmm(&tree, &truth, &to, &r, NULL);
-    printf("cluster tree: %d samples, %d nodes, built in %.2f ms\n", tree.nsamples, tree.nnodes, 1e3 * (now() - t));
+    printf("cluster tree: %d samples, %d nodes, built in %.2f ms\n", tree.nsamples, tree.nnodes, 1e3 * (bench_wall_s() - t));
     cluster_tree_free(&tree);
 
     gmm_free(&truth);

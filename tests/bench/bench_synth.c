@@ -17,12 +17,7 @@
 #include "runtime/synth/model_store.h"
 #include "runtime/synth/motion_eval.h"
 #include "runtime/synth/synth.h"
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
+#include "tests/bench/benchutil.h"
 
 /* 5th percentile of the log density of a primitive's GMM samples (its cluster tree's). */
 static double loglik_p5(const model_primitive *p)
@@ -35,7 +30,7 @@ static double loglik_p5(const model_primitive *p)
         return NAN;
     }
     for (int i = 0; i < t->nsamples; i++) ll[i] = gmm_log_density(&p->density, t->samples + (size_t)i * t->dim, scr);
-    qsort(ll, (size_t)t->nsamples, sizeof *ll, cmp_double);
+    qsort(ll, (size_t)t->nsamples, sizeof *ll, bench_by_value);
     double v = ll[t->nsamples / 20];
     free(ll);
     free(scr);
@@ -137,7 +132,7 @@ int main(void)
         diag_sink_free(&pd);
     }
     globfree(&g);
-    qsort(hand, (size_t)nhand, sizeof *hand, cmp_double);
+    qsort(hand, (size_t)nhand, sizeof *hand, bench_by_value);
     printf("synthesis: %ld frames in %.3f s = %.0f frames/s (goal >= 20000); %.2f ms per primitive mean, %.2f max\n",
            frames, seconds, seconds > 0 ? frames / seconds : 0.0, prims ? 1e3 * seconds / prims : 0.0,
            1e3 * worst_prim);

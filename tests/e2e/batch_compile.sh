@@ -9,26 +9,17 @@
 # actions), so the plans here use walk, pick, place and wait.
 set -euo pipefail
 : "${MOTIONC:?}" "${MOCAP_DIR:?}" "${WORK:?}"
-fail() { echo "FAIL: $*"; exit 1; }
-repo=$(pwd)
-mocap=$(cd "$MOCAP_DIR" && pwd)
-
-cat > "$WORK/small.train" <<EOF
-data_root $mocap
-target bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh
-max_samples 60
-min_samples 3
-gmm_kmax 2
-seed 3
-action walk walk
-action pick reach
+source "$(dirname "${BASH_SOURCE[0]}")/../support/e2e_lib.sh"
+{
+  small_manifest_head
+  cat <<EOF
 action place reach
 # straight and turning steps, and begin/end steps from the half circle
 source walks
   format bvh
-  files bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_00[1-3].bvh
-  files bandai-namco-research-motiondataset/dataset-2/dataset-2_walk-turn-left_normal_00[1-3].bvh
-  files bandai-namco-research-motiondataset/dataset-2/dataset-2_walk-turn-right_normal_00[1-3].bvh
+  files $BANDAI/dataset-2_walk_normal_00[1-3].bvh
+  files $BANDAI/dataset-2_walk-turn-left_normal_00[1-3].bvh
+  files $BANDAI/dataset-2_walk-turn-right_normal_00[1-3].bvh
   action walk
 source circle
   format amc
@@ -36,23 +27,12 @@ source circle
   asf hdm05/bonn-course-walkRightCircle/HDM_bk.asf
   unit_cm 12.542
   fps 120
-  map $repo/examples/models/hdm05_to_bandai.map
+  map $E2E_REPO/examples/models/hdm05_to_bandai.map
   action walk
-source grabs
-  format amc
-  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc
-  asf hdm05/asf/HDM_{2}.asf
-  fps 120
-  map $repo/examples/models/hdm05_to_bandai.map
-  action pick
-source deposits
-  format amc
-  files hdm05/depositFloorR/HDM_bd_depositFloorR_00[1-4]_120.amc
-  asf hdm05/asf/HDM_{2}.asf
-  fps 120
-  map $repo/examples/models/hdm05_to_bandai.map
-  action place
 EOF
+  hdm05_source grabs "hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc" pick
+  hdm05_source deposits "hdm05/depositFloorR/HDM_bd_depositFloorR_00[1-4]_120.amc" place
+} > "$WORK/small.train"
 model=$WORK/small.model
 "$MOTIONC" train "$WORK/small.train" -o "$model" --quiet
 for ex in pick-place-cell screw-station; do
@@ -63,18 +43,7 @@ done
 # cannot (carrying: no primitive yet) and one with a semantic error
 cell=$WORK/cell
 mkdir -p "$cell"
-cat > "$cell/aisle.wi" <<'EOF'
-walk to the rack via the aisle.
-walk to the workbench via the aisle facing the monitor.
-EOF
-cat > "$cell/shelf.wi" <<'EOF'
-# a bolt from the middle to the top shelf
-walk to the rack via the aisle.
-pick the bolt M8 from the middle shelf.
-put it on the top shelf.
-walk to the entrance via the aisle.
-wait 1 s.
-EOF
+write_cell_plans "$cell"
 cat > "$cell/pallet.wi" <<'EOF'
 walk to the aisle.
 walk to the conveyor.
@@ -89,12 +58,7 @@ walk to the moon.
 EOF
 station=$WORK/station
 mkdir -p "$station"
-cat > "$station/bearing.wi" <<'EOF'
-walk to the assembly table via the aisle.
-pick up the bearing with the right hand.
-put it on the parts tray.
-walk to the door.
-EOF
+write_station_plan "$station"
 
 # runs a batch of the cell plans: batch OUT_DIR [OPTION...]  (stdout/stderr to OUT_DIR.out/.err)
 batch() {

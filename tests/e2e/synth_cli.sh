@@ -4,31 +4,17 @@
 # with exit 1 and no output.
 set -euo pipefail
 : "${MOTIONC:?}" "${MOCAP_DIR:?}" "${WORK:?}"
-fail() { echo "FAIL: $*"; exit 1; }
-repo=$(pwd)
-mocap=$(cd "$MOCAP_DIR" && pwd)
-
-cat > "$WORK/small.train" <<EOF
-data_root $mocap
-target bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh
-max_samples 60
-min_samples 3
-gmm_kmax 2
-seed 3
-action walk walk
-action pick reach
+source "$(dirname "${BASH_SOURCE[0]}")/../support/e2e_lib.sh"
+{
+  small_manifest_head
+  cat <<EOF
 source walks
   format bvh
-  files bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_00[1-3].bvh
+  files $BANDAI/dataset-2_walk_normal_00[1-3].bvh
   action walk
-source grabs
-  format amc
-  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc
-  asf hdm05/asf/HDM_{2}.asf
-  fps 120
-  map $repo/examples/models/hdm05_to_bandai.map
-  action pick
 EOF
+  hdm05_source grabs "hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc" pick
+} > "$WORK/small.train"
 "$MOTIONC" train "$WORK/small.train" -o "$WORK/small.model" --quiet
 
 cat > "$WORK/plan.json" <<'EOF'

@@ -2,28 +2,21 @@
 # End-to-end: motionc train / model-info / sample on a few real clips, and bad input.
 set -euo pipefail
 : "${MOTIONC:?}" "${MOCAP_DIR:?}" "${WORK:?}"
-fail() { echo "FAIL: $*"; exit 1; }
-
-mocap=$(cd "$MOCAP_DIR" && pwd)
-cat > "$WORK/small.train" <<MANIFEST
-data_root $mocap
-target bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh
+source "$(dirname "${BASH_SOURCE[0]}")/../support/e2e_lib.sh"
+{
+  manifest_head
+  cat <<MANIFEST
 min_samples 3
 gmm_kmax 3
 action walk walk
 action pick reach
 source walks
   format bvh
-  files bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_00[1-2].bvh
+  files $BANDAI/dataset-2_walk_normal_00[1-2].bvh
   action walk
-source grabs
-  format amc
-  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc
-  asf hdm05/asf/HDM_{2}.asf
-  fps 120
-  map $PWD/examples/models/hdm05_to_bandai.map
-  action pick
 MANIFEST
+  hdm05_source grabs "hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc" pick
+} > "$WORK/small.train"
 
 # training reports every primitive and writes a model
 "$MOTIONC" train "$WORK/small.train" -o "$WORK/small.model" > "$WORK/report.txt"

@@ -18,5 +18,7 @@ const char *test_tmp_dir(void);
 const char *test_tmp_path(const char *name);
 /* Writes text to a file; fails the test on error. */
 void test_write_file(const char *path, const char *text);
+/* A whole file's bytes (NUL-terminated, malloc'd; *len excludes the NUL); fails the test if it cannot be read. */
+char *test_read_bytes(const char *path, size_t *len);
 
 #endif

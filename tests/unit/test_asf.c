@@ -284,6 +284,27 @@ static void expect_one_error(const char *path, int rc, const diag_sink *d, const
     }
 }
 
+/* A reader's check of one malformed text against its expected message. */
+typedef void bad_text_check(const char *text, const char *expect);
+
+/* Each case's edit of base fails the check with its message. */
+static void check_bad_cases(const char *base, const bad_case *cases, size_t ncases, bad_text_check *check)
+{
+    for (size_t i = 0; i < ncases; i++) {
+        char *text = replace_once(base, cases[i].old, cases[i].new_text);
+        check(text, cases[i].expect);
+        free(text);
+    }
+}
+
+/* base cut right after upto fails the check with expect. */
+static void check_truncated(const char *base, const char *upto, bad_text_check *check, const char *expect)
+{
+    char *cut = truncated_after(base, upto);
+    check(cut, expect);
+    free(cut);
+}
+
 static void check_bad_asf_text(const char *text, const char *expect)
 {
     const char *path = test_tmp_path("bad.asf");
@@ -301,20 +322,13 @@ static void check_bad_asf_text(const char *text, const char *expect)
 static void test_malformed_asf(void **state)
 {
     (void)state;
-    for (size_t i = 0; i < sizeof bad_asf / sizeof *bad_asf; i++) {
-        char *text = replace_once(tiny_asf, bad_asf[i].old, bad_asf[i].new_text);
-        check_bad_asf_text(text, bad_asf[i].expect);
-        free(text);
-    }
-    char *cut = truncated_after(tiny_asf, "     name knee\n     direction 0 -1 0\n     len");
-    check_bad_asf_text(cut, "31:6: error: unknown bone field 'len'");
-    free(cut);
-    cut = truncated_after(tiny_asf, "     name knee\n");
-    check_bad_asf_text(cut, "29:15: error: end of file inside the bone begun on line 27");
-    free(cut);
-    cut = truncated_after(tiny_asf, "    dof rx ry rz\n  end\n");
-    check_bad_asf_text(cut, "50:6: error: end of file: no ':hierarchy' section");
-    free(cut);
+    check_bad_cases(tiny_asf, bad_asf, sizeof bad_asf / sizeof *bad_asf, check_bad_asf_text);
+    check_truncated(tiny_asf, "     name knee\n     direction 0 -1 0\n     len", check_bad_asf_text,
+                    "31:6: error: unknown bone field 'len'");
+    check_truncated(tiny_asf, "     name knee\n", check_bad_asf_text,
+                    "29:15: error: end of file inside the bone begun on line 27");
+    check_truncated(tiny_asf, "    dof rx ry rz\n  end\n", check_bad_asf_text,
+                    "50:6: error: end of file: no ':hierarchy' section");
     check_bad_asf_text("", "1:1: error: end of file: no ':root' section");
     check_bad_asf_text("1\nroot 0 0 0 0 0 0\n", "1:1: error: expected a section keyword such as ':bonedata', got '1'");
     assert_int_equal(mismatches, 0);
@@ -404,17 +418,9 @@ static void check_bad_amc_text(const char *text, const char *expect)
 static void test_malformed_amc(void **state)
 {
     (void)state;
-    for (size_t i = 0; i < sizeof bad_amc / sizeof *bad_amc; i++) {
-        char *text = replace_once(tiny_amc, bad_amc[i].old, bad_amc[i].new_text);
-        check_bad_amc_text(text, bad_amc[i].expect);
-        free(text);
-    }
-    char *cut = truncated_after(tiny_amc, "neck 1e1 -2.5E0 +");
-    check_bad_amc_text(cut, "13:17: error: expected a number, got '+'");
-    free(cut);
-    cut = truncated_after(tiny_amc, ":DEGREES\r\n");
-    check_bad_amc_text(cut, "3:9: error: end of file: no frames");
-    free(cut);
+    check_bad_cases(tiny_amc, bad_amc, sizeof bad_amc / sizeof *bad_amc, check_bad_amc_text);
+    check_truncated(tiny_amc, "neck 1e1 -2.5E0 +", check_bad_amc_text, "13:17: error: expected a number, got '+'");
+    check_truncated(tiny_amc, ":DEGREES\r\n", check_bad_amc_text, "3:9: error: end of file: no frames");
     assert_int_equal(mismatches, 0);
 }
 

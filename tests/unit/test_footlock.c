@@ -89,6 +89,15 @@ static void assert_leg_lengths(const fixture *fx, const motion *m)
 #define PLANT_FIRST 20
 #define PLANT_LAST 70
 
+/* Contact labels with both feet planted from PLANT_FIRST to PLANT_LAST and free elsewhere. */
+static void plant_both_feet(unsigned char contact[2][NF])
+{
+    for (int i = 0; i < 2; i++) {
+        memset(contact[i], 0, NF);
+        memset(contact[i] + PLANT_FIRST, 1, PLANT_LAST - PLANT_FIRST + 1);
+    }
+}
+
 static void test_sliding_stance_pinned(void **state)
 {
     (void)state;
@@ -97,9 +106,8 @@ static void test_sliding_stance_pinned(void **state)
     motion m;
     double step = 0.3; /* cm per frame, 9 cm/s: a slow slide detection by speed would accept */
     sliding_stance(&fx, &m, NF, vec3_make(step, 0, 0.1));
-    unsigned char contact[2][NF] = {{0}};
-    memset(contact[0] + PLANT_FIRST, 1, PLANT_LAST - PLANT_FIRST + 1);
-    memset(contact[1] + PLANT_FIRST, 1, PLANT_LAST - PLANT_FIRST + 1);
+    unsigned char contact[2][NF];
+    plant_both_feet(contact);
     const unsigned char *labels[2] = {contact[0], contact[1]};
     footlock_options o;
     footlock_options_default(&o);
@@ -156,9 +164,8 @@ static void test_out_of_reach_lowers_hips(void **state)
     motion m;
     double step = 1.0;
     sliding_stance(&fx, &m, NF, vec3_make(step, 0, 0));
-    unsigned char contact[2][NF] = {{0}};
-    memset(contact[0] + PLANT_FIRST, 1, PLANT_LAST - PLANT_FIRST + 1);
-    memset(contact[1] + PLANT_FIRST, 1, PLANT_LAST - PLANT_FIRST + 1);
+    unsigned char contact[2][NF];
+    plant_both_feet(contact);
     const unsigned char *labels[2] = {contact[0], contact[1]};
     footlock_options o;
     footlock_options_default(&o);

@@ -402,25 +402,31 @@ static const error_case error_cases[] = {
      1},
 };
 
-static void test_error_messages(void **state)
+/* Each case's text is refused with its first error and error count, and nothing half-read is handed out. */
+static void expect_error_cases(const error_case *cases, size_t ncases)
 {
-    (void)state;
-    for (size_t i = 0; i < sizeof error_cases / sizeof error_cases[0]; i++) {
+    for (size_t i = 0; i < ncases; i++) {
         diag_sink d;
         diag_sink_init(&d);
         ir_plan p;
-        int rc = parse_text(error_cases[i].text, &p, &d);
+        int rc = parse_text(cases[i].text, &p, &d);
         char buf[1024];
         diag_first_error(&d, buf, sizeof buf);
-        if (rc != -1 || strcmp(buf, error_cases[i].first_error) != 0 || d.errors != error_cases[i].errors) {
+        if (rc != -1 || strcmp(buf, cases[i].first_error) != 0 || d.errors != cases[i].errors) {
             diag_print(&d, stderr);
             fail_msg("case %zu: rc %d, %zu errors, first:\n  %s\nexpected %zu errors, first:\n  %s", i, rc, d.errors,
-                     buf, error_cases[i].errors, error_cases[i].first_error);
+                     buf, cases[i].errors, cases[i].first_error);
         }
-        assert_int_equal(p.nactions, 0); /* nothing half-read is handed out */
+        assert_int_equal(p.nactions, 0);
         assert_null(p.actions);
         diag_sink_free(&d);
     }
+}
+
+static void test_error_messages(void **state)
+{
+    (void)state;
+    expect_error_cases(error_cases, sizeof error_cases / sizeof error_cases[0]);
 }
 
 /* Plans built in code have no JSON positions: errors point at the instruction. */
@@ -641,19 +647,7 @@ static void test_morphablegraphs_errors(void **state)
          "\"contact\"}}]}]}]}",
          "plan.json:2:14: error: actions[0].hand: pick needs a hand (left, right or both)", 1},
     };
-    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        diag_sink d;
-        diag_sink_init(&d);
-        ir_plan p;
-        int rc = parse_text(cases[i].text, &p, &d);
-        char buf[1024];
-        diag_first_error(&d, buf, sizeof buf);
-        if (rc != -1 || strcmp(buf, cases[i].first_error) != 0 || d.errors != cases[i].errors) {
-            diag_print(&d, stderr);
-            fail_msg("case %zu: rc %d, %zu errors, first:\n  %s", i, rc, d.errors, buf);
-        }
-        diag_sink_free(&d);
-    }
+    expect_error_cases(cases, sizeof cases / sizeof cases[0]);
 }
 
 static void test_read_file_errors(void **state)

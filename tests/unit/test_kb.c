@@ -74,6 +74,15 @@ static void messages(const diag_sink *d, char *out, size_t size)
     }
 }
 
+/* Loading scene as NAME.sql fails with exactly the messages want (the temporary directory shown as T). */
+static void expect_load_messages(const char *scene, const char *name, diag_sink *d, const char *want)
+{
+    assert_int_equal(load(scene, name, d), -1);
+    char got[4096];
+    messages(d, got, sizeof got);
+    assert_string_equal(got, want);
+}
+
 static void test_lookups(void **state)
 {
     (void)state;
@@ -201,16 +210,14 @@ static void test_sql_errors_are_located(void **state)
                         "INSERT INTO object (id, name, type, size_x, size_y, size_z) VALUES"
                         " (2, 'box', 'box', 1, 1, 1), (5, 'Box', 'box', 1, 1, 1);\n"
                         "INSERT INTO pose (object_id, x, y, z) VALUES (1, 'left', 0, 0);\n";
-    assert_int_equal(load(scene, "syntax", &d), -1);
-    char got[4096];
-    messages(&d, got, sizeof got);
-    assert_string_equal(got, "T/syntax.sql:3:1: error: CHECK constraint failed: size_z > 0\n"
-                             "T/syntax.sql:5:1: error: no such table: objekt\n"
-                             "T/syntax.sql:7:12: error: near \"1\": syntax error\n"
-                             "T/syntax.sql:8:1: error: FOREIGN KEY constraint failed\n"
-                             "T/syntax.sql:9:1: error: CHECK constraint failed: hand IN ('left', 'right', 'both')\n"
-                             "T/syntax.sql:10:1: error: UNIQUE constraint failed: object.name\n"
-                             "T/syntax.sql:11:1: error: cannot store TEXT value in REAL column pose.x\n");
+    expect_load_messages(scene, "syntax", &d,
+        "T/syntax.sql:3:1: error: CHECK constraint failed: size_z > 0\n"
+        "T/syntax.sql:5:1: error: no such table: objekt\n"
+        "T/syntax.sql:7:12: error: near \"1\": syntax error\n"
+        "T/syntax.sql:8:1: error: FOREIGN KEY constraint failed\n"
+        "T/syntax.sql:9:1: error: CHECK constraint failed: hand IN ('left', 'right', 'both')\n"
+        "T/syntax.sql:10:1: error: UNIQUE constraint failed: object.name\n"
+        "T/syntax.sql:11:1: error: cannot store TEXT value in REAL column pose.x\n");
     /* the caret line of the syntax error */
     assert_string_equal(d.items[2].source_line, "   1, 1, 1 1);");
     assert_false(access(test_tmp_path("syntax.db"), F_OK) == 0);
@@ -229,20 +236,17 @@ static void test_only_row_changes_allowed(void **state)
                         "DROP TABLE grasp;\n"
                         "INSERT INTO mc_row_line VALUES ('object', 1, 1);\n"
                         "DELETE FROM object;\n";
-    assert_int_equal(load(scene, "denied", &d), -1);
-    char got[4096];
-    messages(&d, got, sizeof got);
-    assert_string_equal(
-        got, "T/denied.sql:1:1: error: scene files may only insert, update and delete rows (found a schema change: the "
-             "schema comes from motionc)\n"
-             "T/denied.sql:2:1: error: scene files may only insert, update and delete rows (found a PRAGMA)\n"
-             "T/denied.sql:3:1: error: scene files may only insert, update and delete rows (found ATTACH or DETACH)\n"
-             "T/denied.sql:4:1: error: scene files may only insert, update and delete rows (found a transaction "
-             "statement: the loader runs the whole scene as one)\n"
-             "T/denied.sql:5:1: error: scene files may only insert, update and delete rows (found a schema change: the "
-             "schema comes from motionc)\n"
-             "T/denied.sql:6:1: error: scene files may only insert, update and delete rows (found a change to the "
-             "loader's own table)\n");
+    expect_load_messages(scene, "denied", &d,
+        "T/denied.sql:1:1: error: scene files may only insert, update and delete rows (found a schema change: the "
+        "schema comes from motionc)\n"
+        "T/denied.sql:2:1: error: scene files may only insert, update and delete rows (found a PRAGMA)\n"
+        "T/denied.sql:3:1: error: scene files may only insert, update and delete rows (found ATTACH or DETACH)\n"
+        "T/denied.sql:4:1: error: scene files may only insert, update and delete rows (found a transaction "
+        "statement: the loader runs the whole scene as one)\n"
+        "T/denied.sql:5:1: error: scene files may only insert, update and delete rows (found a schema change: the "
+        "schema comes from motionc)\n"
+        "T/denied.sql:6:1: error: scene files may only insert, update and delete rows (found a change to the "
+        "loader's own table)\n");
     assert_false(access(test_tmp_path("other.db"), F_OK) == 0);
     diag_sink_free(&d);
 }
@@ -264,26 +268,23 @@ static void test_scene_checks(void **state)
         "INSERT INTO obstacle (name, min_x, min_y, min_z, max_x, max_y, max_z) VALUES ('wall', 0, 0, 0, 1, 1, 2);\n"
         "UPDATE place SET x = 0.2 WHERE name = 'dock';\n"
         "UPDATE place SET y = 0.2 WHERE name = 'dock';\n";
-    assert_int_equal(load(scene, "checks", &d), -1);
-    char got[4096];
-    messages(&d, got, sizeof got);
-    assert_string_equal(
-        got, "T/checks.sql: error: the scene table needs exactly one row (it has 0)\n"
-             "T/checks.sql:1: error: object 2 'bin  3' has no pose\n"
-             "T/checks.sql:1: error: object 2: name 'bin  3' has an empty word (leading or doubled space)\n"
-             "T/checks.sql:2: error: object 3: name 'it' is a pronoun plans use for what the worker holds\n"
-             "T/checks.sql:2: error: object 3: type 'the bin' starts with 'the', which plans may omit\n"
-             "T/checks.sql:4: error: alias 'bin  3' has an empty word (leading or doubled space)\n"
-             "T/checks.sql:4: error: alias 'bin#2' may only hold letters, digits, '-' and '_' in words separated by "
-             "single spaces\n"
-             "T/checks.sql:7: error: place 1: name 'it' is a pronoun plans use for what the worker holds\n"
-             "T/checks.sql:4: error: alias 'bin  3' of object 3 is the name of object 2 'bin  3'\n"
-             "T/checks.sql:7: error: place 1 'it' has the name of object 3\n"
-             "T/checks.sql:5: error: object 3 'it': a two-hand grip needs exactly two points (it has 1)\n"
-             "T/checks.sql:2: error: object 3 'it' has grasp points but no mass_kg\n"
-             "T/checks.sql:6: error: tool 'bin  3' has no grasp point to hold it by\n"
-             "T/checks.sql:7: error: place 1 stands inside obstacle 1 'wall'\n"
-             "T/checks.sql:10: error: place 2 stands inside obstacle 1 'wall'\n");
+    expect_load_messages(scene, "checks", &d,
+        "T/checks.sql: error: the scene table needs exactly one row (it has 0)\n"
+        "T/checks.sql:1: error: object 2 'bin  3' has no pose\n"
+        "T/checks.sql:1: error: object 2: name 'bin  3' has an empty word (leading or doubled space)\n"
+        "T/checks.sql:2: error: object 3: name 'it' is a pronoun plans use for what the worker holds\n"
+        "T/checks.sql:2: error: object 3: type 'the bin' starts with 'the', which plans may omit\n"
+        "T/checks.sql:4: error: alias 'bin  3' has an empty word (leading or doubled space)\n"
+        "T/checks.sql:4: error: alias 'bin#2' may only hold letters, digits, '-' and '_' in words separated by "
+        "single spaces\n"
+        "T/checks.sql:7: error: place 1: name 'it' is a pronoun plans use for what the worker holds\n"
+        "T/checks.sql:4: error: alias 'bin  3' of object 3 is the name of object 2 'bin  3'\n"
+        "T/checks.sql:7: error: place 1 'it' has the name of object 3\n"
+        "T/checks.sql:5: error: object 3 'it': a two-hand grip needs exactly two points (it has 1)\n"
+        "T/checks.sql:2: error: object 3 'it' has grasp points but no mass_kg\n"
+        "T/checks.sql:6: error: tool 'bin  3' has no grasp point to hold it by\n"
+        "T/checks.sql:7: error: place 1 stands inside obstacle 1 'wall'\n"
+        "T/checks.sql:10: error: place 2 stands inside obstacle 1 'wall'\n");
     diag_sink_free(&d);
 }
 

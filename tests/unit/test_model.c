@@ -168,21 +168,6 @@ static void test_decode_normalises_quaternions(void **state)
     model_free(&m);
 }
 
-static char *read_bytes(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *b = malloc((size_t)n + 1);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
-    fclose(f);
-    *len = (size_t)n;
-    return b;
-}
-
 static void assert_same_model(const motion_model *a, const motion_model *b)
 {
     assert_int_equal(a->skel.njoints, b->skel.njoints);
@@ -231,7 +216,7 @@ static void test_store_round_trip_and_identical_bytes(void **state)
     /* saving what was loaded gives the same bytes (no timestamps, fixed order) */
     assert_int_equal(model_save(p2, &back, &d), 0);
     size_t l1, l2;
-    char *b1 = read_bytes(p1, &l1), *b2 = read_bytes(p2, &l2);
+    char *b1 = test_read_bytes(p1, &l1), *b2 = test_read_bytes(p2, &l2);
     assert_non_null(b1);
     assert_non_null(b2);
     assert_int_equal(l1, l2);
@@ -275,7 +260,7 @@ static void test_load_errors(void **state)
     assert_int_equal(model_save(good, &m, NULL), 0);
     model_free(&m);
     size_t len;
-    char *bytes = read_bytes(good, &len);
+    char *bytes = test_read_bytes(good, &len);
     assert_non_null(bytes);
     /* truncated: the first half of the file */
     const char *trunc = test_tmp_path("trunc.model");

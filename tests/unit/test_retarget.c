@@ -293,11 +293,9 @@ static int main_child(int tj)
     return -1;
 }
 
-/* Joint orients: O_j takes +X (left/centre) or -X (right) onto the rest
- * direction of the bone, then twists about it by a joint-specific angle. */
-static void maya_orients(const skeleton *t, quat *orient)
+/* Global joint positions of the tpose skeleton t at rest (its offsets, no rotation). */
+static void rest_positions(const skeleton *t, vec3 *pos)
 {
-    vec3 pos[T_COUNT];
     vec3 trans[T_COUNT];
     quat rot[T_COUNT];
     for (int j = 0; j < T_COUNT; j++) {
@@ -305,6 +303,14 @@ static void maya_orients(const skeleton *t, quat *orient)
         rot[j] = quat_identity();
     }
     fk_pose(t, trans, rot, pos, NULL);
+}
+
+/* Joint orients: O_j takes +X (left/centre) or -X (right) onto the rest
+ * direction of the bone, then twists about it by a joint-specific angle. */
+static void maya_orients(const skeleton *t, quat *orient)
+{
+    vec3 pos[T_COUNT];
+    rest_positions(t, pos);
     for (int m = 0; m < M_COUNT; m++) {
         int tj = maya_def[m].tpose;
         orient[m] = quat_identity();
@@ -322,13 +328,8 @@ static void maya_orients(const skeleton *t, quat *orient)
 static void build_maya(const skeleton *t, const quat *orient, skeleton *s)
 {
     assert_int_equal(skel_init(s, M_COUNT), 0);
-    vec3 trans[T_COUNT], pos[T_COUNT];
-    quat rot[T_COUNT];
-    for (int j = 0; j < T_COUNT; j++) {
-        trans[j] = t->joints[j].offset;
-        rot[j] = quat_identity();
-    }
-    fk_pose(t, trans, rot, pos, NULL);
+    vec3 pos[T_COUNT];
+    rest_positions(t, pos);
     for (int m = 0; m < M_COUNT; m++) {
         skel_joint *jt = &s->joints[m];
         snprintf(jt->name, sizeof jt->name, "%s", maya_def[m].name);

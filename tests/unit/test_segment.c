@@ -755,6 +755,17 @@ static void real_amc(real_clip *c, const char *asf_rel, const char *amc_rel, dou
     real_segment(c, amc_rel, what);
 }
 
+/* Take number take of an HDM05 motion class (120 fps AMC on its actor's ASF, standard units), segmented into walk
+ * steps and reaches; amc receives the AMC's path under the capture root. */
+static void real_hdm05_take(real_clip *c, const char *motion_class, const char *actor, int take, char *amc,
+                            size_t amclen)
+{
+    char asf[64];
+    snprintf(asf, sizeof asf, "hdm05/asf/HDM_%s.asf", actor);
+    snprintf(amc, amclen, "hdm05/%s/HDM_%s_%s_%03d_120.amc", motion_class, actor, motion_class, take);
+    real_amc(c, asf, amc, -1, SEG_WALK | SEG_REACHES);
+}
+
 static int count_turns(const seg_result *r, double sign)
 {
     int n = 0;
@@ -881,12 +892,9 @@ static void test_hdm05_grab_high(void **state)
     static const char *const actors[] = {"bd", "bd", "bd", "bd", "bk", "bk", "bk", "bk", "bk", "bk", "dg", "dg", "dg", "dg", "dg",
                                          "dg", "mm", "mm", "mm", "mm", "mm", "mm", "tr", "tr", "tr", "tr", "tr", "tr", "tr"};
     for (int take = 1; take <= 29; take++) {
-        char asf[64], amc[96];
-        const char *actor = actors[take - 1];
-        snprintf(asf, sizeof asf, "hdm05/asf/HDM_%s.asf", actor);
-        snprintf(amc, sizeof amc, "hdm05/grabHighR/HDM_%s_grabHighR_%03d_120.amc", actor, take);
+        char amc[96];
         real_clip c;
-        real_amc(&c, asf, amc, -1, SEG_WALK | SEG_REACHES);
+        real_hdm05_take(&c, "grabHighR", actors[take - 1], take, amc, sizeof amc);
         const seg_segment *reach = single_reach(&c, amc, SEG_HAND_RIGHT);
         double top = max_height(&c, SEG_ROLE_RIGHT_HAND), at_contact = role_height(&c, SEG_ROLE_RIGHT_HAND, reach->last);
         if (at_contact < top - 15 || at_contact < 150)
@@ -905,12 +913,9 @@ static void test_hdm05_deposit_floor(void **state)
                                          "mm", "mm", "mm", "mm", "tr", "tr", "tr", "tr", "tr", "tr"};
     int walk_segments = 0;
     for (int take = 1; take <= 32; take++) {
-        char asf[64], amc[96];
-        const char *actor = actors[take - 1];
-        snprintf(asf, sizeof asf, "hdm05/asf/HDM_%s.asf", actor);
-        snprintf(amc, sizeof amc, "hdm05/depositFloorR/HDM_%s_depositFloorR_%03d_120.amc", actor, take);
+        char amc[96];
         real_clip c;
-        real_amc(&c, asf, amc, -1, SEG_WALK | SEG_REACHES);
+        real_hdm05_take(&c, "depositFloorR", actors[take - 1], take, amc, sizeof amc);
         double best = 1e9;
         for (int i = 0; i < c.res.nsegments; i++) {
             const seg_segment *s = &c.res.segments[i];

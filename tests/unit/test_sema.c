@@ -160,16 +160,47 @@ static void expect_ir(const char *plan, size_t first, const char *want)
     run_free(&r);
 }
 
-static void expect_diags(const char *plan, const char *want)
+/* Whether plan gets exactly the diagnostics want; prints the plan and both texts when not. */
+static int diags_match(const char *plan, const char *want)
 {
     run r;
     compile(&r, plan);
     char *got = diagnostics(&r);
-    if (strcmp(got, want) != 0) fprintf(stderr, "---- got:\n%s", got);
-    assert_string_equal(got, want);
+    int same = strcmp(got, want) == 0;
+    if (!same) print_error("---- plan:\n%s\n---- got:\n%s---- want:\n%s", plan, got, want);
     free(got);
     run_free(&r);
+    return same;
 }
+
+static void expect_diags(const char *plan, const char *want) { assert_true(diags_match(plan, want)); }
+
+/* A keyframe constraint of the golden IR: joint reaches position (cm) at label, moving along approach;
+ * the caller ends the line ("\n" or ",\n"). */
+#define KEYFRAME_JSON(joint, label, position, approach) \
+    "        {\n" \
+    "          \"type\": \"keyframe\",\n" \
+    "          \"joint\": \"" joint "\",\n" \
+    "          \"label\": \"" label "\",\n" \
+    "          \"position\": " position ",\n" \
+    "          \"approach\": " approach "\n" \
+    "        }"
+
+/* The walk from the start to the table's place, after its action's "source" line: the hips' path from the
+ * origin to the place half a metre north, ending facing the table. */
+#define TABLE_WALK_FROM_START_JSON \
+    "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n" \
+    "      \"constraints\": [\n" \
+    "        {\n" \
+    "          \"type\": \"trajectory\",\n" \
+    "          \"joint\": \"Hips\",\n" \
+    "          \"points\": [\n" \
+    "            [0, null, 0],\n" \
+    "            [0, null, -50]\n" \
+    "          ],\n" \
+    "          \"end_facing_deg\": 180\n" \
+    "        }\n" \
+    "      ]\n"
 
 static void test_ir_walk(void **state)
 {
@@ -180,18 +211,7 @@ static void test_ir_walk(void **state)
               "      \"action\": \"walk\",\n"
               "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, "
               "\"text\": \"walk to the table.\"},\n"
-              "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
-              "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"trajectory\",\n"
-              "          \"joint\": \"Hips\",\n"
-              "          \"points\": [\n"
-              "            [0, null, 0],\n"
-              "            [0, null, -50]\n"
-              "          ],\n"
-              "          \"end_facing_deg\": 180\n"
-              "        }\n"
-              "      ]\n"
+              TABLE_WALK_FROM_START_JSON
               "    }\n"
               "  ]\n"
               "}\n");
@@ -358,18 +378,7 @@ static void test_ir_pick_walks_first(void **state)
               "    {\n"
               "      \"action\": \"walk\",\n"
               "      \"source\": {\"file\": \"plan.wi\", \"line\": 1, \"column\": 1, \"text\": \"pick cup 1.\"},\n"
-              "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
-              "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"trajectory\",\n"
-              "          \"joint\": \"Hips\",\n"
-              "          \"points\": [\n"
-              "            [0, null, 0],\n"
-              "            [0, null, -50]\n"
-              "          ],\n"
-              "          \"end_facing_deg\": 180\n"
-              "        }\n"
-              "      ]\n"
+              TABLE_WALK_FROM_START_JSON
               "    },\n"
               "    {\n"
               "      \"action\": \"pick\",\n"
@@ -378,13 +387,7 @@ static void test_ir_pick_walks_first(void **state)
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [14, 95, -90],\n"
-              "          \"approach\": [-1, 0, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[14, 95, -90]", "[-1, 0, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"2\"}\n"
@@ -407,13 +410,7 @@ static void test_ir_pick_up_from_with_left(void **state)
               "      \"object\": {\"id\": \"3\", \"name\": \"cup 2\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [-15, 96, -90],\n"
-              "          \"approach\": [1, 0, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_L", "contact", "[-15, 96, -90]", "[1, 0, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"3\"}\n"
@@ -422,6 +419,19 @@ static void test_ir_pick_up_from_with_left(void **state)
               "  ]\n"
               "}\n");
 }
+
+/* The crate picked with both hands, after its action's "source" line: a contact keyframe on each of the
+ * crate's two-hand grasps and an attach for each hand. */
+#define CRATE_BOTH_HANDS_PICK_JSON \
+    "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n" \
+    "      \"constraints\": [\n" \
+    KEYFRAME_JSON("Hand_L", "contact", "[170, 25, -10]", "[1, 0, 0]") ",\n" \
+    KEYFRAME_JSON("Hand_R", "contact", "[230, 25, -10]", "[-1, 0, 0]") "\n" \
+    "      ],\n" \
+    "      \"events\": [\n" \
+    "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"4\"},\n" \
+    "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"4\"}\n" \
+    "      ]\n"
 
 static void test_ir_pick_both_hands(void **state)
 {
@@ -432,27 +442,7 @@ static void test_ir_pick_both_hands(void **state)
               "      \"action\": \"pick\",\n"
               "      \"hand\": \"both\",\n"
               "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, \"text\": \"pick the crate.\"},\n"
-              "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n"
-              "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [170, 25, -10],\n"
-              "          \"approach\": [1, 0, 0]\n"
-              "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [230, 25, -10],\n"
-              "          \"approach\": [-1, 0, 0]\n"
-              "        }\n"
-              "      ],\n"
-              "      \"events\": [\n"
-              "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"4\"},\n"
-              "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"4\"}\n"
-              "      ]\n"
+              CRATE_BOTH_HANDS_PICK_JSON
               "    }\n"
               "  ]\n"
               "}\n");
@@ -471,13 +461,7 @@ static void test_ir_place(void **state)
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [4, 95, -79],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[4, 95, -79]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"2\"}\n"
@@ -500,13 +484,7 @@ static void test_ir_place_them(void **state)
               "      \"object\": {\"id\": \"3\", \"name\": \"cup 2\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [-5, 96, -80],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_L", "contact", "[-5, 96, -80]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"3\"}\n"
@@ -520,13 +498,7 @@ static void test_ir_place_them(void **state)
               "      \"object\": {\"id\": \"2\", \"name\": \"cup 1\"},\n"
               "      \"target\": {\"id\": \"1\", \"name\": \"table\"},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [-6, 95, -79],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[-6, 95, -79]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"2\"}\n"
@@ -575,27 +547,7 @@ static void test_ir_walk_holding_is_carry(void **state)
               "      \"hand\": \"both\",\n"
               "      \"source\": {\"file\": \"plan.wi\", \"line\": 2, \"column\": 1, "
               "\"text\": \"pick the crate with both hands.\"},\n"
-              "      \"object\": {\"id\": \"4\", \"name\": \"crate\"},\n"
-              "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [170, 25, -10],\n"
-              "          \"approach\": [1, 0, 0]\n"
-              "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [230, 25, -10],\n"
-              "          \"approach\": [-1, 0, 0]\n"
-              "        }\n"
-              "      ],\n"
-              "      \"events\": [\n"
-              "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"4\"},\n"
-              "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"4\"}\n"
-              "      ]\n"
+              CRATE_BOTH_HANDS_PICK_JSON
               "    },\n"
               "    {\n"
               "      \"action\": \"carry\",\n"
@@ -638,13 +590,7 @@ static void test_ir_insert(void **state)
               "          \"label\": \"start_contact\",\n"
               "          \"position\": [-5, 95, -110]\n"
               "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [-5, 93, -110],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[-5, 93, -110]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"7\"}\n"
@@ -674,13 +620,7 @@ static void test_ir_screw_by_hand(void **state)
               "          \"label\": \"start_contact\",\n"
               "          \"position\": [5, 94, -110]\n"
               "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [5, 93, -110],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[5, 93, -110]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"6\"}\n"
@@ -714,13 +654,7 @@ static void test_ir_screw_part_and_tool(void **state)
               "          \"label\": \"start_contact\",\n"
               "          \"position\": [5, 94, -110]\n"
               "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [5, 108.033296, -110],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[5, 108.033296, -110]", "[0, -1, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"6\"}\n"
@@ -747,13 +681,7 @@ static void test_ir_screw_inserted_with_tool(void **state)
               "      \"tool\": {\"id\": \"8\", \"name\": \"screwdriver\"},\n"
               "      \"params\": {\"turns\": 5},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_R\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [5, 108.033296, -110],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_R", "contact", "[5, 108.033296, -110]", "[0, -1, 0]") "\n"
               "      ]\n"
               "    }\n"
               "  ]\n"
@@ -775,13 +703,7 @@ static void test_ir_screw_inserted_by_hand(void **state)
               "      \"target\": {\"id\": \"5\", \"name\": \"plate\"},\n"
               "      \"params\": {\"turns\": 5},\n"
               "      \"constraints\": [\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [5, 93, -110],\n"
-              "          \"approach\": [0, -1, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_L", "contact", "[5, 93, -110]", "[0, -1, 0]") "\n"
               "      ]\n"
               "    }\n"
               "  ]\n"
@@ -806,13 +728,7 @@ static void test_ir_transfer(void **state)
               "          \"label\": \"contact\",\n"
               "          \"position\": [0, 100, -85]\n"
               "        },\n"
-              "        {\n"
-              "          \"type\": \"keyframe\",\n"
-              "          \"joint\": \"Hand_L\",\n"
-              "          \"label\": \"contact\",\n"
-              "          \"position\": [-8, 100, -85],\n"
-              "          \"approach\": [1, 0, 0]\n"
-              "        }\n"
+              KEYFRAME_JSON("Hand_L", "contact", "[-8, 100, -85]", "[1, 0, 0]") "\n"
               "      ],\n"
               "      \"events\": [\n"
               "        {\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"2\"},\n"
@@ -844,367 +760,136 @@ static void test_ir_look_and_wait(void **state)
               "}\n");
 }
 
+/* Every semantic diagnostic, exact text: a plan and all the diagnostics it gets. */
+typedef struct {
+    const char *name, *plan, *want;
+} diag_case;
 
-static void test_diag_unknown_with_suggestion(void **state)
+static const diag_case diag_cases[] = {
+    {"unknown_with_suggestion", "pick the cupp 1.",
+     "plan.wi:1:6: error: unknown object 'the cupp 1'; did you mean 'cup 1'?\n"},
+    {"unknown", "pick the unicorn.",
+     "plan.wi:1:6: error: unknown object 'the unicorn'\n"},
+    {"unknown_place", "walk to the dor.",
+     "plan.wi:1:9: error: unknown object or place 'the dor'; did you mean 'door'?\n"},
+    {"no_attribute_match", "pick the green cup.",
+     "plan.wi:1:6: error: no cup matches 'the green cup': the scene has 'cup 1' (id 2, "
+     "red) and 'cup 2' (id 3, blue)\n"},
+    {"ambiguous_type", "pick the cup.",
+     "plan.wi:1:6: error: 'the cup' is ambiguous: it could be 'cup 1' (id 2) or 'cup 2' (id 3)\n"},
+    {"ambiguous_alias", "pick the mug.",
+     "plan.wi:1:6: error: 'the mug' is ambiguous: it could be 'cup 1' (id 2) or 'cup 2' (id 3)\n"},
+    {"it_with_empty_hands", "place it on the table.",
+     "plan.wi:1:7: error: 'it' refers to what the worker holds, but both hands are empty\n"},
+    {"it_with_two_objects", "walk to the table.\npick cup 1.\npick cup 2.\nplace it on the table.",
+     "plan.wi:4:7: error: 'it' is ambiguous: the left hand holds 'cup 2' and the right hand holds 'cup "
+     "1'\n"},
+    {"place_unheld", "place cup 1 on the table.",
+     "plan.wi:1:7: error: cannot place 'cup 1': no hand holds it\n"},
+    {"pick_into_full_hand", "walk to the table.\npick cup 1.\npick cup 2 with the right hand.",
+     "plan.wi:3:12: error: the right hand already holds 'cup 1'\n"},
+    {"pick_with_both_hands_full", "walk to the table.\npick cup 1.\npick cup 2.\npick the bolt M5.",
+     "plan.wi:4:1: error: both hands are full: the left hand holds 'cup 2', the right 'cup 1'\n"},
+    {"one_hand_too_heavy", "walk to the crate.\npick the crate with the right hand.",
+     "plan.wi:2:16: error: 'crate' needs both hands: 8.0 kg is more than the 5.0 kg one hand may lift\n"},
+    {"one_hand_too_wide", "walk to the table.\npick the board with the left hand.",
+     "plan.wi:2:16: error: 'board' needs both hands: 0.80 m across is more than the 0.45 m one hand can "
+     "hold\n"},
+    {"two_hands_needed_one_busy", "walk to the table.\npick cup 1.\npick the crate.",
+     "plan.wi:3:1: error: 'crate' needs both hands, but the right hand holds 'cup 1'\n"},
+    {"pick_held", "walk to the table.\npick cup 1.\npick cup 1.",
+     "plan.wi:3:6: error: 'cup 1' is already in the right hand\n"},
+    {"pick_ungraspable", "walk to the table.\npick the table.",
+     "plan.wi:2:6: error: 'table' cannot be picked: the scene gives it no grasp points\n"},
+    {"no_grasp_for_hand", "walk to the table.\npick the pin with the left hand.",
+     "plan.wi:2:14: error: 'pin' has no grasp point for the left hand\n"},
+    {"no_two_hand_grip", "walk to the table.\npick cup 1 with both hands.",
+     "plan.wi:2:12: error: 'cup 1' has no two-hand grasp points\n"},
+    {"pick_from_wrong_place", "walk to the table.\npick cup 1 from the shelf.",
+     "plan.wi:2:17: error: 'cup 1' is not on 'shelf' (it is on 'table')\n"},
+    {"place_without_surface", "walk to the table.\npick cup 1.\nplace it on the crate.",
+     "plan.wi:3:13: error: 'crate' has no surface to place things on\n"},
+    {"place_at_a_place", "walk to the table.\npick cup 1.\nplace it at the door.",
+     "plan.wi:3:13: error: 'door' is a place to stand; place things on an object with a surface\n"},
+    {"place_with_wrong_hand", "walk to the table.\npick cup 1.\nplace it on the table with the left hand.",
+     "plan.wi:3:23: error: 'cup 1' is in the right hand, not the left hand\n"},
+    {"carry_unheld", "carry cup 1 to the door.",
+     "plan.wi:1:7: error: cannot carry 'cup 1': no hand holds it\n"},
+    {"insert_unheld", "insert the pin into the plate.",
+     "plan.wi:1:8: error: cannot insert 'pin': no hand holds it\n"},
+    {"insert_without_hole", "walk to the table.\npick cup 1.\ninsert it into the table.",
+     "plan.wi:3:16: error: 'table' has no hole or socket\n"},
+    {"holes_taken", "walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+     "insert it into the plate.\npick cup 1.\ninsert it into the plate.",
+     "plan.wi:7:16: error: every hole or socket of 'plate' is taken\n"},
+    {"screw_with_non_tool", "walk to the table.\npick the bolt M5.\nscrew it into the plate using cup 1.",
+     "plan.wi:3:31: error: 'cup 1' is not a tool\n"},
+    {"screw_with_unheld_tool", "walk to the table.\npick the bolt M5.\nscrew it into the plate using the screwdriver.",
+     "plan.wi:3:31: error: no hand holds 'screwdriver' (pick it first)\n"},
+    {"screw_unheld_part", "screw the bolt M5 into the plate.",
+     "plan.wi:1:7: error: cannot screw 'bolt M5': no hand holds it and it is not in 'plate'\n"},
+    {"screw_without_thread", "walk to the table.\npick the bolt M5.\nscrew it into the table.",
+     "plan.wi:3:15: error: 'table' has no threaded hole\n"},
+    {"screw_in_plain_hole", "walk to the table.\npick the pin.\ninsert it into the plate.\npick up the screwdriver.\n"
+     "screw the pin into the plate using the screwdriver.",
+     "plan.wi:5:7: error: 'pin' sits in a plain hole of 'plate'; screws need a thread\n"},
+    {"screw_by_hand_hands_full", "walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
+     "insert it into the plate.\npick cup 1.\npick cup 2.\nscrew the bolt M5 into the plate.",
+     "plan.wi:8:1: error: no free hand to turn 'bolt M5': both hands are full\n"},
+    {"transfer_two_hand_grip", "walk to the crate.\npick the crate.\ntransfer it to the left hand.",
+     "plan.wi:3:10: error: 'crate' is held with both hands; place it to change the grip\n"},
+    {"transfer_to_same_hand", "walk to the table.\npick cup 1 with the left hand.\ntransfer it to the left hand.",
+     "plan.wi:3:20: error: 'cup 1' is already in the left hand\n"},
+    {"transfer_to_full_hand", "walk to the table.\npick cup 1.\npick cup 2.\ntransfer cup 1 to the left hand.",
+     "plan.wi:4:23: error: the left hand already holds 'cup 2'\n"},
+    {"transfer_unheld", "transfer cup 1 to the left hand.",
+     "plan.wi:1:10: error: cannot transfer 'cup 1': no hand holds it\n"},
+    {"sidestep_too_long", "sidestep left 3 m.",
+     "plan.wi:1:15: error: a side step of 3 m is longer than 2.0 m; walk instead\n"},
+    {"walk_to_held_object", "walk to the table.\npick cup 1.\nwalk to cup 1.",
+     "plan.wi:3:9: error: cannot walk to 'cup 1': it is in the right hand\n"},
+    {"walk_to_object_without_place", "walk to the lamp.",
+     "plan.wi:1:9: error: the scene gives no place to stand at 'lamp'\n"},
+    {"too_many_via", "walk to the table via the door, the door, the door, the door, the door, the door, the door, "
+     "the door, the door, the door, the door, the door, the door, the door, the door, the door, the door.",
+     "plan.wi:1:183: error: at most 16 'via' places\n"},
+    {"them_for_one_object", "walk to the table.\npick cup 1.\npick cup 2.\npick them.",
+     "plan.wi:4:6: error: 'them' names 2 objects here; 'pick' handles one at a time\n"},
+    {"walk_to_them", "walk to the table.\npick cup 1.\npick cup 2.\nwalk to them.",
+     "plan.wi:4:9: error: 'them' names 2 objects; walk to one place\n"},
+    {"turn_to_own_place", "walk to the door.\nturn to the door.",
+     "plan.wi:2:9: error: the worker stands on 'the door'; there is no direction to turn to\n"},
+    {"note_already_there", "walk to the table.\nwalk to the table.",
+     "plan.wi:2:1: note: already at 'table'\n"},
+    {"note_already_facing", "walk to the table.\nturn to the lamp.",
+     "plan.wi:2:1: note: already facing 'the lamp'\n"},
+    {"note_implicit_walk", "walk to the door.\npick cup 1.",
+     "plan.wi:2:1: note: walking to 'table' first\n"},
+    {"warn_too_high", "walk to the shelf.\npick the top box.",
+     "plan.wi:2:1: warning: the right hand's target in 'pick the top box' is outside the reach envelope "
+     "(2.00 m high, above the highest reach of 1.80 m)\n"},
+    {"warn_too_far", "walk to the table.\npick the board with both hands.",
+     "plan.wi:2:1: warning: the left hand's target in 'pick the board with both hands' is outside the "
+     "reach envelope (0.96 m from the shoulder, 0.66 m reachable at 0.91 m high)\n"
+     "plan.wi:2:1: warning: the right hand's target in 'pick the board with both hands' is outside the "
+     "reach envelope (0.70 m from the shoulder, 0.66 m reachable at 0.91 m high)\n"},
+    {"warn_path_crosses_obstacle", "walk to the table.\nwalk to the crate.",
+     "plan.wi:2:1: warning: the path to 'crate' crosses obstacle 'crate'; add a 'via' place to walk "
+     "around it\n"},
+    {"warn_sidestep_into_obstacle", "walk to the crate.\nturn right 90°.\nsidestep left 30 cm.",
+     "plan.wi:3:1: warning: the side step runs into obstacle 'crate'\n"},
+};
+
+static void test_diagnostics(void **state)
 {
     (void)state;
-    expect_diags("pick the cupp 1.",
-                 "plan.wi:1:6: error: unknown object 'the cupp 1'; did you mean 'cup 1'?\n");
-}
-
-static void test_diag_unknown(void **state)
-{
-    (void)state;
-    expect_diags("pick the unicorn.",
-                 "plan.wi:1:6: error: unknown object 'the unicorn'\n");
-}
-
-static void test_diag_unknown_place(void **state)
-{
-    (void)state;
-    expect_diags("walk to the dor.",
-                 "plan.wi:1:9: error: unknown object or place 'the dor'; did you mean 'door'?\n");
-}
-
-static void test_diag_no_attribute_match(void **state)
-{
-    (void)state;
-    expect_diags("pick the green cup.",
-                 "plan.wi:1:6: error: no cup matches 'the green cup': the scene has 'cup 1' (id 2, "
-                 "red) and 'cup 2' (id 3, blue)\n");
-}
-
-static void test_diag_ambiguous_type(void **state)
-{
-    (void)state;
-    expect_diags("pick the cup.",
-                 "plan.wi:1:6: error: 'the cup' is ambiguous: it could be 'cup 1' (id 2) or 'cup 2' (id 3)\n");
-}
-
-static void test_diag_ambiguous_alias(void **state)
-{
-    (void)state;
-    expect_diags("pick the mug.",
-                 "plan.wi:1:6: error: 'the mug' is ambiguous: it could be 'cup 1' (id 2) or 'cup 2' (id 3)\n");
-}
-
-static void test_diag_it_with_empty_hands(void **state)
-{
-    (void)state;
-    expect_diags("place it on the table.",
-                 "plan.wi:1:7: error: 'it' refers to what the worker holds, but both hands are empty\n");
-}
-
-static void test_diag_it_with_two_objects(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2.\nplace it on the table.",
-                 "plan.wi:4:7: error: 'it' is ambiguous: the left hand holds 'cup 2' and the right hand holds 'cup "
-                 "1'\n");
-}
-
-static void test_diag_place_unheld(void **state)
-{
-    (void)state;
-    expect_diags("place cup 1 on the table.",
-                 "plan.wi:1:7: error: cannot place 'cup 1': no hand holds it\n");
-}
-
-static void test_diag_pick_into_full_hand(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2 with the right hand.",
-                 "plan.wi:3:12: error: the right hand already holds 'cup 1'\n");
-}
-
-static void test_diag_pick_with_both_hands_full(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2.\npick the bolt M5.",
-                 "plan.wi:4:1: error: both hands are full: the left hand holds 'cup 2', the right 'cup 1'\n");
-}
-
-static void test_diag_one_hand_too_heavy(void **state)
-{
-    (void)state;
-    expect_diags("walk to the crate.\npick the crate with the right hand.",
-                 "plan.wi:2:16: error: 'crate' needs both hands: 8.0 kg is more than the 5.0 kg one hand may lift\n");
-}
-
-static void test_diag_one_hand_too_wide(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the board with the left hand.",
-                 "plan.wi:2:16: error: 'board' needs both hands: 0.80 m across is more than the 0.45 m one hand can "
-                 "hold\n");
-}
-
-static void test_diag_two_hands_needed_one_busy(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick the crate.",
-                 "plan.wi:3:1: error: 'crate' needs both hands, but the right hand holds 'cup 1'\n");
-}
-
-static void test_diag_pick_held(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 1.",
-                 "plan.wi:3:6: error: 'cup 1' is already in the right hand\n");
-}
-
-static void test_diag_pick_ungraspable(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the table.",
-                 "plan.wi:2:6: error: 'table' cannot be picked: the scene gives it no grasp points\n");
-}
-
-static void test_diag_no_grasp_for_hand(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the pin with the left hand.",
-                 "plan.wi:2:14: error: 'pin' has no grasp point for the left hand\n");
-}
-
-static void test_diag_no_two_hand_grip(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1 with both hands.",
-                 "plan.wi:2:12: error: 'cup 1' has no two-hand grasp points\n");
-}
-
-static void test_diag_pick_from_wrong_place(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1 from the shelf.",
-                 "plan.wi:2:17: error: 'cup 1' is not on 'shelf' (it is on 'table')\n");
-}
-
-static void test_diag_place_without_surface(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\nplace it on the crate.",
-                 "plan.wi:3:13: error: 'crate' has no surface to place things on\n");
-}
-
-static void test_diag_place_at_a_place(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\nplace it at the door.",
-                 "plan.wi:3:13: error: 'door' is a place to stand; place things on an object with a surface\n");
-}
-
-static void test_diag_place_with_wrong_hand(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\nplace it on the table with the left hand.",
-                 "plan.wi:3:23: error: 'cup 1' is in the right hand, not the left hand\n");
-}
-
-static void test_diag_carry_unheld(void **state)
-{
-    (void)state;
-    expect_diags("carry cup 1 to the door.",
-                 "plan.wi:1:7: error: cannot carry 'cup 1': no hand holds it\n");
-}
-
-static void test_diag_insert_unheld(void **state)
-{
-    (void)state;
-    expect_diags("insert the pin into the plate.",
-                 "plan.wi:1:8: error: cannot insert 'pin': no hand holds it\n");
-}
-
-static void test_diag_insert_without_hole(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\ninsert it into the table.",
-                 "plan.wi:3:16: error: 'table' has no hole or socket\n");
-}
-
-static void test_diag_holes_taken(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
-                 "insert it into the plate.\npick cup 1.\ninsert it into the plate.",
-                 "plan.wi:7:16: error: every hole or socket of 'plate' is taken\n");
-}
-
-static void test_diag_screw_with_non_tool(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the bolt M5.\nscrew it into the plate using cup 1.",
-                 "plan.wi:3:31: error: 'cup 1' is not a tool\n");
-}
-
-static void test_diag_screw_with_unheld_tool(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the bolt M5.\nscrew it into the plate using the screwdriver.",
-                 "plan.wi:3:31: error: no hand holds 'screwdriver' (pick it first)\n");
-}
-
-static void test_diag_screw_unheld_part(void **state)
-{
-    (void)state;
-    expect_diags("screw the bolt M5 into the plate.",
-                 "plan.wi:1:7: error: cannot screw 'bolt M5': no hand holds it and it is not in 'plate'\n");
-}
-
-static void test_diag_screw_without_thread(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the bolt M5.\nscrew it into the table.",
-                 "plan.wi:3:15: error: 'table' has no threaded hole\n");
-}
-
-static void test_diag_screw_in_plain_hole(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick up the screwdriver.\n"
-                 "screw the pin into the plate using the screwdriver.",
-                 "plan.wi:5:7: error: 'pin' sits in a plain hole of 'plate'; screws need a thread\n");
-}
-
-static void test_diag_screw_by_hand_hands_full(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the pin.\ninsert it into the plate.\npick the bolt M5.\n"
-                 "insert it into the plate.\npick cup 1.\npick cup 2.\nscrew the bolt M5 into the plate.",
-                 "plan.wi:8:1: error: no free hand to turn 'bolt M5': both hands are full\n");
-}
-
-static void test_diag_transfer_two_hand_grip(void **state)
-{
-    (void)state;
-    expect_diags("walk to the crate.\npick the crate.\ntransfer it to the left hand.",
-                 "plan.wi:3:10: error: 'crate' is held with both hands; place it to change the grip\n");
-}
-
-static void test_diag_transfer_to_same_hand(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1 with the left hand.\ntransfer it to the left hand.",
-                 "plan.wi:3:20: error: 'cup 1' is already in the left hand\n");
-}
-
-static void test_diag_transfer_to_full_hand(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2.\ntransfer cup 1 to the left hand.",
-                 "plan.wi:4:23: error: the left hand already holds 'cup 2'\n");
-}
-
-static void test_diag_transfer_unheld(void **state)
-{
-    (void)state;
-    expect_diags("transfer cup 1 to the left hand.",
-                 "plan.wi:1:10: error: cannot transfer 'cup 1': no hand holds it\n");
-}
-
-static void test_diag_sidestep_too_long(void **state)
-{
-    (void)state;
-    expect_diags("sidestep left 3 m.",
-                 "plan.wi:1:15: error: a side step of 3 m is longer than 2.0 m; walk instead\n");
-}
-
-static void test_diag_walk_to_held_object(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\nwalk to cup 1.",
-                 "plan.wi:3:9: error: cannot walk to 'cup 1': it is in the right hand\n");
-}
-
-static void test_diag_walk_to_object_without_place(void **state)
-{
-    (void)state;
-    expect_diags("walk to the lamp.",
-                 "plan.wi:1:9: error: the scene gives no place to stand at 'lamp'\n");
-}
-
-static void test_diag_too_many_via(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table via the door, the door, the door, the door, the door, the door, the door, "
-                 "the door, the door, the door, the door, the door, the door, the door, the door, the door, the door.",
-                 "plan.wi:1:183: error: at most 16 'via' places\n");
-}
-
-static void test_diag_them_for_one_object(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2.\npick them.",
-                 "plan.wi:4:6: error: 'them' names 2 objects here; 'pick' handles one at a time\n");
-}
-
-static void test_diag_walk_to_them(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick cup 1.\npick cup 2.\nwalk to them.",
-                 "plan.wi:4:9: error: 'them' names 2 objects; walk to one place\n");
-}
-
-static void test_diag_turn_to_own_place(void **state)
-{
-    (void)state;
-    expect_diags("walk to the door.\nturn to the door.",
-                 "plan.wi:2:9: error: the worker stands on 'the door'; there is no direction to turn to\n");
-}
-
-static void test_diag_note_already_there(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\nwalk to the table.",
-                 "plan.wi:2:1: note: already at 'table'\n");
-}
-
-static void test_diag_note_already_facing(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\nturn to the lamp.",
-                 "plan.wi:2:1: note: already facing 'the lamp'\n");
-}
-
-static void test_diag_note_implicit_walk(void **state)
-{
-    (void)state;
-    expect_diags("walk to the door.\npick cup 1.",
-                 "plan.wi:2:1: note: walking to 'table' first\n");
-}
-
-static void test_diag_warn_too_high(void **state)
-{
-    (void)state;
-    expect_diags("walk to the shelf.\npick the top box.",
-                 "plan.wi:2:1: warning: the right hand's target in 'pick the top box' is outside the reach envelope "
-                 "(2.00 m high, above the highest reach of 1.80 m)\n");
-}
-
-static void test_diag_warn_too_far(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\npick the board with both hands.",
-                 "plan.wi:2:1: warning: the left hand's target in 'pick the board with both hands' is outside the "
-                 "reach envelope (0.96 m from the shoulder, 0.66 m reachable at 0.91 m high)\n"
-                 "plan.wi:2:1: warning: the right hand's target in 'pick the board with both hands' is outside the "
-                 "reach envelope (0.70 m from the shoulder, 0.66 m reachable at 0.91 m high)\n");
-}
-
-static void test_diag_warn_path_crosses_obstacle(void **state)
-{
-    (void)state;
-    expect_diags("walk to the table.\nwalk to the crate.",
-                 "plan.wi:2:1: warning: the path to 'crate' crosses obstacle 'crate'; add a 'via' place to walk "
-                 "around it\n");
-}
-
-static void test_diag_warn_sidestep_into_obstacle(void **state)
-{
-    (void)state;
-    expect_diags("walk to the crate.\nturn right 90°.\nsidestep left 30 cm.",
-                 "plan.wi:3:1: warning: the side step runs into obstacle 'crate'\n");
+    int mismatches = 0;
+    for (size_t i = 0; i < sizeof diag_cases / sizeof diag_cases[0]; i++)
+        if (!diags_match(diag_cases[i].plan, diag_cases[i].want)) {
+            print_error("in case %s\n", diag_cases[i].name);
+            mismatches++;
+        }
+    assert_int_equal(mismatches, 0);
 }
 
 static void test_diag_no_cascade_after_error(void **state)
@@ -1454,56 +1139,7 @@ int main(void)
         cmocka_unit_test(test_ir_screw_inserted_by_hand),
         cmocka_unit_test(test_ir_transfer),
         cmocka_unit_test(test_ir_look_and_wait),
-        cmocka_unit_test(test_diag_unknown_with_suggestion),
-        cmocka_unit_test(test_diag_unknown),
-        cmocka_unit_test(test_diag_unknown_place),
-        cmocka_unit_test(test_diag_no_attribute_match),
-        cmocka_unit_test(test_diag_ambiguous_type),
-        cmocka_unit_test(test_diag_ambiguous_alias),
-        cmocka_unit_test(test_diag_it_with_empty_hands),
-        cmocka_unit_test(test_diag_it_with_two_objects),
-        cmocka_unit_test(test_diag_place_unheld),
-        cmocka_unit_test(test_diag_pick_into_full_hand),
-        cmocka_unit_test(test_diag_pick_with_both_hands_full),
-        cmocka_unit_test(test_diag_one_hand_too_heavy),
-        cmocka_unit_test(test_diag_one_hand_too_wide),
-        cmocka_unit_test(test_diag_two_hands_needed_one_busy),
-        cmocka_unit_test(test_diag_pick_held),
-        cmocka_unit_test(test_diag_pick_ungraspable),
-        cmocka_unit_test(test_diag_no_grasp_for_hand),
-        cmocka_unit_test(test_diag_no_two_hand_grip),
-        cmocka_unit_test(test_diag_pick_from_wrong_place),
-        cmocka_unit_test(test_diag_place_without_surface),
-        cmocka_unit_test(test_diag_place_at_a_place),
-        cmocka_unit_test(test_diag_place_with_wrong_hand),
-        cmocka_unit_test(test_diag_carry_unheld),
-        cmocka_unit_test(test_diag_insert_unheld),
-        cmocka_unit_test(test_diag_insert_without_hole),
-        cmocka_unit_test(test_diag_holes_taken),
-        cmocka_unit_test(test_diag_screw_with_non_tool),
-        cmocka_unit_test(test_diag_screw_with_unheld_tool),
-        cmocka_unit_test(test_diag_screw_unheld_part),
-        cmocka_unit_test(test_diag_screw_without_thread),
-        cmocka_unit_test(test_diag_screw_in_plain_hole),
-        cmocka_unit_test(test_diag_screw_by_hand_hands_full),
-        cmocka_unit_test(test_diag_transfer_two_hand_grip),
-        cmocka_unit_test(test_diag_transfer_to_same_hand),
-        cmocka_unit_test(test_diag_transfer_to_full_hand),
-        cmocka_unit_test(test_diag_transfer_unheld),
-        cmocka_unit_test(test_diag_sidestep_too_long),
-        cmocka_unit_test(test_diag_walk_to_held_object),
-        cmocka_unit_test(test_diag_walk_to_object_without_place),
-        cmocka_unit_test(test_diag_too_many_via),
-        cmocka_unit_test(test_diag_them_for_one_object),
-        cmocka_unit_test(test_diag_walk_to_them),
-        cmocka_unit_test(test_diag_turn_to_own_place),
-        cmocka_unit_test(test_diag_note_already_there),
-        cmocka_unit_test(test_diag_note_already_facing),
-        cmocka_unit_test(test_diag_note_implicit_walk),
-        cmocka_unit_test(test_diag_warn_too_high),
-        cmocka_unit_test(test_diag_warn_too_far),
-        cmocka_unit_test(test_diag_warn_path_crosses_obstacle),
-        cmocka_unit_test(test_diag_warn_sidestep_into_obstacle),
+        cmocka_unit_test(test_diagnostics),
         cmocka_unit_test(test_diag_no_cascade_after_error),
         cmocka_unit_test(test_phrases_resolve),
         cmocka_unit_test(test_place_put_on_in_at_agree),

@@ -6,7 +6,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "runtime/core/bvh.h"
 #include "runtime/offline/train.h"
@@ -14,6 +13,7 @@
 #include "runtime/synth/motion_eval.h"
 #include "runtime/synth/sidecar.h"
 #include "runtime/synth/synth.h"
+#include "tests/support/testmodel.h"
 #include "tests/support/testutil.h"
 
 #define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
@@ -24,38 +24,12 @@ static const char *model_file;
 static int setup(void **state)
 {
     (void)state;
-    char cwd[PATH_MAX], map[PATH_MAX + 64], root[PATH_MAX + 64];
-    if (!getcwd(cwd, sizeof cwd)) return -1;
-    snprintf(map, sizeof map, "%s/examples/models/hdm05_to_bandai.map", cwd);
-    const char *mocap = test_mocap_dir();
-    if (mocap[0] == '/') snprintf(root, sizeof root, "%s", mocap);
-    else snprintf(root, sizeof root, "%s/%s", cwd, mocap);
-    char text[16384];
-    snprintf(text, sizeof text,
-             "data_root %s\n"
-             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
-             "max_samples 60\nmin_samples 3\ngmm_kmax 2\nseed 3\n"
-             "action walk walk\n"
-             "action pick reach\n"
-             "source walks\n"
-             "  format bvh\n"
-             "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
-             "  action walk\n"
-             "source grabs\n"
-             "  format amc\n"
-             "  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc\n"
-             "  asf hdm05/asf/HDM_{2}.asf\n"
-             "  fps 120\n"
-             "  map %s\n"
-             "  action pick\n",
-             root, map);
     const char *mf = test_tmp_path("synth.train");
-    test_write_file(mf, text);
+    test_write_small_manifest(mf, 2, 3, NULL);
     model_file = test_tmp_path("synth.model");
+    int rc = test_train_model(mf, model_file, 2, NULL);
     diag_sink d;
     diag_sink_init(&d);
-    train_options o = {NULL, NULL, 2};
-    int rc = train_model_file(mf, NULL, model_file, &o, NULL, &d);
     if (!rc) rc = model_load(model_file, &model, &d);
     diag_print(&d, stderr);
     diag_sink_free(&d);
@@ -232,21 +206,6 @@ static void test_pick_reaches_hand_target(void **state)
     ir_free(&p);
 }
 
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *b = malloc((size_t)n + 1);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
-    fclose(f);
-    *len = (size_t)n;
-    return b;
-}
-
 static void write_outputs(uint64_t seed, const char *bvh, const char *json)
 {
     ir_plan p;
@@ -267,8 +226,8 @@ static void test_same_seed_same_bytes(void **state)
     write_outputs(7, test_tmp_path("a.bvh"), test_tmp_path("a.json"));
     write_outputs(7, test_tmp_path("b.bvh"), test_tmp_path("b.json"));
     size_t la, lb, ja, jb;
-    char *a = slurp(test_tmp_path("a.bvh"), &la), *b = slurp(test_tmp_path("b.bvh"), &lb);
-    char *x = slurp(test_tmp_path("a.json"), &ja), *y = slurp(test_tmp_path("b.json"), &jb);
+    char *a = test_read_bytes(test_tmp_path("a.bvh"), &la), *b = test_read_bytes(test_tmp_path("b.bvh"), &lb);
+    char *x = test_read_bytes(test_tmp_path("a.json"), &ja), *y = test_read_bytes(test_tmp_path("b.json"), &jb);
     assert_true(la == lb && memcmp(a, b, la) == 0);
     assert_true(ja == jb && memcmp(x, y, ja) == 0);
     free(a);
@@ -288,7 +247,7 @@ static void test_sidecar_round_trip(void **state)
     assert_int_equal(sidecar_read_file(path, &sc, &d), 0);
     char *again = sidecar_dumps(&sc);
     size_t len;
-    char *orig = slurp(path, &len);
+    char *orig = test_read_bytes(path, &len);
     assert_non_null(again);
     assert_true(strlen(again) + 1 == len && memcmp(again, orig, len - 1) == 0);
     assert_int_equal(sc.seed, 7);
@@ -449,27 +408,31 @@ static void expect_refused(ir_plan *p, const char *fragment)
     diag_sink_free(&d);
 }
 
+/* A plan of one action with a single keyframe (joint, label, position) is refused naming fragment. */
+static void expect_keyframe_refused(ir_action_kind kind, ir_hand hand, const char *joint, const char *label, vec3 at,
+                                    const char *fragment)
+{
+    ir_plan p;
+    ir_plan_init(&p, "code");
+    ir_action *a = ir_add_action(&p, kind);
+    a->hand = hand;
+    ir_add_keyframe(a, joint, label, ir_point_xyz(at));
+    expect_refused(&p, fragment);
+    ir_free(&p);
+}
+
 static void test_bad_plans_are_refused(void **state)
 {
     (void)state;
     ir_plan p;
     /* a joint the skeleton lacks */
-    ir_plan_init(&p, "code");
-    ir_action *a = ir_add_action(&p, IR_PICK);
-    a->hand = IR_HAND_RIGHT;
-    ir_add_keyframe(a, "Tail", "contact", ir_point_xyz(vec3_make(0, 140, 60)));
-    expect_refused(&p, "joint \"Tail\" is not in the skeleton");
-    ir_free(&p);
+    expect_keyframe_refused(IR_PICK, IR_HAND_RIGHT, "Tail", "contact", vec3_make(0, 140, 60),
+                            "joint \"Tail\" is not in the skeleton");
     /* a NaN target */
-    ir_plan_init(&p, "code");
-    a = ir_add_action(&p, IR_PICK);
-    a->hand = IR_HAND_RIGHT;
-    ir_add_keyframe(a, "Hand_R", "contact", ir_point_xyz(vec3_make(0, NAN, 60)));
-    expect_refused(&p, "NaN");
-    ir_free(&p);
+    expect_keyframe_refused(IR_PICK, IR_HAND_RIGHT, "Hand_R", "contact", vec3_make(0, NAN, 60), "NaN");
     /* an empty trajectory */
     ir_plan_init(&p, "code");
-    a = ir_add_action(&p, IR_WALK);
+    ir_action *a = ir_add_action(&p, IR_WALK);
     ir_add_trajectory(a, "Hips", NULL, 0);
     expect_refused(&p, "empty trajectory");
     ir_free(&p);
@@ -479,18 +442,10 @@ static void test_bad_plans_are_refused(void **state)
     expect_refused(&p, "trajectory");
     ir_free(&p);
     /* an action the model has no primitive for */
-    ir_plan_init(&p, "code");
-    a = ir_add_action(&p, IR_SCREW);
-    a->hand = IR_HAND_RIGHT;
-    ir_add_keyframe(a, "Hand_R", "contact", ir_point_xyz(vec3_make(0, 100, 50)));
-    expect_refused(&p, "the model has no primitive for screw");
-    ir_free(&p);
-    ir_plan_init(&p, "code");
-    a = ir_add_action(&p, IR_PICK);
-    a->hand = IR_HAND_LEFT;
-    ir_add_keyframe(a, "Hand_L", "contact", ir_point_xyz(vec3_make(0, 140, 60)));
-    expect_refused(&p, "the model has no primitive for pick with the hand left");
-    ir_free(&p);
+    expect_keyframe_refused(IR_SCREW, IR_HAND_RIGHT, "Hand_R", "contact", vec3_make(0, 100, 50),
+                            "the model has no primitive for screw");
+    expect_keyframe_refused(IR_PICK, IR_HAND_LEFT, "Hand_L", "contact", vec3_make(0, 140, 60),
+                            "the model has no primitive for pick with the hand left");
     /* the test model has no sidesteps; a sidestep without a side is refused first */
     ir_plan_init(&p, "code");
     a = ir_add_action(&p, IR_SIDESTEP);
@@ -500,12 +455,7 @@ static void test_bad_plans_are_refused(void **state)
     expect_refused(&p, "the model has no primitive for sidestep");
     ir_free(&p);
     /* a label no primitive of the action has */
-    ir_plan_init(&p, "code");
-    a = ir_add_action(&p, IR_PICK);
-    a->hand = IR_HAND_RIGHT;
-    ir_add_keyframe(a, "Hand_R", "grip", ir_point_xyz(vec3_make(0, 140, 60)));
-    expect_refused(&p, "no label \"grip\"");
-    ir_free(&p);
+    expect_keyframe_refused(IR_PICK, IR_HAND_RIGHT, "Hand_R", "grip", vec3_make(0, 140, 60), "no label \"grip\"");
 }
 
 int main(void)

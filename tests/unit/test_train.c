@@ -4,6 +4,7 @@
  * corrupt or mis-specified data; FPCA reconstruction under 2 cm for every
  * primitive of a default-style manifest (the default model's reach, place, back
  * step and raise data, a few forward walks). */
+#include "tests/support/testmodel.h"
 #include "tests/support/testutil.h"
 
 #include <limits.h>
@@ -20,63 +21,11 @@
 
 #define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
 
-/* The data root and the HDM05 map, absolute: manifests live in the temporary directory. */
-static void manifest_paths(char *root, size_t rootlen, char *map, size_t maplen)
-{
-    char cwd[PATH_MAX];
-    assert_non_null(getcwd(cwd, sizeof cwd));
-    snprintf(map, maplen, "%s/examples/models/hdm05_to_bandai.map", cwd);
-    const char *mocap = test_mocap_dir();
-    if (mocap[0] == '/') snprintf(root, rootlen, "%s", mocap);
-    else snprintf(root, rootlen, "%s/%s", cwd, mocap);
-}
-
-/* Writes the small manifest, extra_sources appended; returns the line number the extra part starts on. */
+/* The small manifest (GMMs of up to 3 components, seed 5), extra_sources appended;
+ * returns the line the extra part starts on. */
 static int write_manifest(const char *path, const char *extra_sources)
 {
-    char root[PATH_MAX + 64], map[PATH_MAX + 64];
-    manifest_paths(root, sizeof root, map, sizeof map);
-    char text[16384];
-    snprintf(text, sizeof text,
-             "# small manifest for tests\n"
-             "data_root %s\n"
-             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
-             "max_samples 60\nmin_samples 3\ngmm_kmax 3\nseed 5\n"
-             "action walk walk\n"
-             "action pick reach\n"
-             "source walks\n"
-             "  format bvh\n"
-             "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
-             "  action walk\n"
-             "source grabs\n"
-             "  format amc\n"
-             "  files hdm05/grabHighR/HDM_bd_grabHighR_00[1-4]_120.amc\n"
-             "  asf hdm05/asf/HDM_{2}.asf\n"
-             "  fps 120\n"
-             "  map %s\n"
-             "  action pick\n"
-             "%s",
-             root, map, extra_sources ? extra_sources : "");
-    test_write_file(path, text);
-    int line = 1;
-    for (const char *c = text; *c && (!extra_sources || c < text + strlen(text) - strlen(extra_sources)); c++)
-        line += *c == '\n';
-    return line;
-}
-
-static char *read_bytes(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *b = malloc((size_t)n + 1);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)n, f), (size_t)n);
-    fclose(f);
-    *len = (size_t)n;
-    return b;
+    return test_write_small_manifest(path, 3, 5, extra_sources);
 }
 
 static const char *model_path(void) { return test_tmp_path("small.model"); }
@@ -87,14 +36,8 @@ static int setup(void **state)
     (void)state;
     const char *mf = test_tmp_path("small.train");
     write_manifest(mf, NULL);
-    diag_sink d;
-    diag_sink_init(&d);
-    train_options o = {NULL, NULL, 2};
     train_report rep;
-    int rc = train_model_file(mf, NULL, model_path(), &o, &rep, &d);
-    diag_print(&d, stderr);
-    diag_sink_free(&d);
-    if (rc) return -1;
+    if (test_train_model(mf, model_path(), 2, &rep)) return -1;
     /* the contents check reads the report: keep it for the test */
     train_report *keep = malloc(sizeof *keep);
     if (!keep) return -1;
@@ -116,19 +59,15 @@ static void test_training_twice_gives_identical_bytes(void **state)
     (void)state;
     const char *mf = test_tmp_path("small.train");
     const char *again = test_tmp_path("again.model");
-    diag_sink d;
-    diag_sink_init(&d);
-    train_options o = {NULL, NULL, 1}; /* other thread count, same bytes */
-    assert_int_equal(train_model_file(mf, NULL, again, &o, NULL, &d), 0);
+    assert_int_equal(test_train_model(mf, again, 1, NULL), 0); /* other thread count, same bytes */
     size_t l1, l2;
-    char *a = read_bytes(model_path(), &l1), *b = read_bytes(again, &l2);
+    char *a = test_read_bytes(model_path(), &l1), *b = test_read_bytes(again, &l2);
     assert_non_null(a);
     assert_non_null(b);
     assert_int_equal(l1, l2);
     assert_memory_equal(a, b, l1);
     free(a);
     free(b);
-    diag_sink_free(&d);
 }
 
 static void test_model_contents(void **state)
@@ -167,7 +106,7 @@ static void test_fpca_reconstruction_under_2cm_on_default_data(void **state)
 {
     (void)state;
     char root[PATH_MAX + 64], map[PATH_MAX + 64];
-    manifest_paths(root, sizeof root, map, sizeof map);
+    test_manifest_paths(root, sizeof root, map, sizeof map);
     char text[16384];
     snprintf(text, sizeof text,
              "data_root %s\n"
@@ -189,13 +128,8 @@ static void test_fpca_reconstruction_under_2cm_on_default_data(void **state)
              root, map, map);
     const char *mf = test_tmp_path("default_style.train");
     test_write_file(mf, text);
-    diag_sink d;
-    diag_sink_init(&d);
-    train_options o = {NULL, NULL, 2};
     train_report rep;
-    int rc = train_model_file(mf, NULL, test_tmp_path("default_style.model"), &o, &rep, &d);
-    diag_print(&d, stderr);
-    assert_int_equal(rc, 0);
+    assert_int_equal(test_train_model(mf, test_tmp_path("default_style.model"), 2, &rep), 0);
     const char *needed[] = {"walk_leftStance",    "walk_backLeftStance", "walk_backRightStance", "pickRight_reach",
                             "pickRight_retrieve", "placeRight_reach",    "placeRight_retrieve",  "raiseRight_reach"};
     for (size_t k = 0; k < sizeof needed / sizeof needed[0]; k++) {
@@ -211,7 +145,6 @@ static void test_fpca_reconstruction_under_2cm_on_default_data(void **state)
         if (!(p->recon_error_cm < 2.0)) fail_msg("%s: FPCA reconstruction error %.2f cm", p->name, p->recon_error_cm);
     }
     train_report_free(&rep);
-    diag_sink_free(&d);
 }
 
 /* Accumulates the horizontal speed (cm/s) of the stance foot's joints (ankle and
