@@ -1749,15 +1749,21 @@ static int run_wait(synth_ctx *c, action_run *ar)
 typedef int (*action_check_fn)(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d);
 typedef int (*action_run_fn)(synth_ctx *c, action_run *ar);
 
+/* Where to report about an action: the JSON position of loc or of the action,
+ * else (plans built in code, e.g. by the compiler) the instruction's source. */
+static const char *action_where(const ir_plan *plan, const ir_action *a, ir_loc loc, ir_loc *out)
+{
+    *out = loc.line ? loc : a->loc;
+    if (out->line || !a->source.line) return plan->name;
+    out->line = a->source.line;
+    out->col = a->source.col;
+    return a->source.file ? a->source.file : plan->name;
+}
+
 static int act_error(const ir_plan *plan, const ir_action *a, ir_loc loc, diag_sink *d, const char *msg)
 {
-    ir_loc l = loc.line ? loc : a->loc;
-    const char *file = plan->name;
-    if (!l.line && a->source.line) {
-        l.line = a->source.line;
-        l.col = a->source.col;
-        file = a->source.file ? a->source.file : file;
-    }
+    ir_loc l;
+    const char *file = action_where(plan, a, loc, &l);
     return diag_error(d, file, l.line, l.col, "%s", msg);
 }
 
@@ -1819,8 +1825,9 @@ static int check_keyframes(const motion_model *m, const ir_plan *plan, const ir_
             const char *part = k->has_direction ? "direction" : k->has_approach ? "approach" : NULL;
             ir_loc at = k->has_direction ? k->direction_loc : k->approach_loc;
             if (part) {
-                ir_loc l = at.line ? at : a->loc;
-                diag_add(d, DIAG_WARNING, plan->name, l.line, l.col,
+                ir_loc l;
+                const char *file = action_where(plan, a, at, &l);
+                diag_add(d, DIAG_WARNING, file, l.line, l.col,
                          "keyframe %s is not enforced yet (the joint gets only its position%s)", part,
                          k->has_orientation ? " and orientation" : "");
             }
