@@ -174,6 +174,7 @@ $(B)/bench/%: $(B)/obj/tests/bench/%.o $(LIBS)
 
 bench: deps
 	@$(MAKE) --no-print-directory B=build/rel all build-bench
+	@$(MAKE) --no-print-directory $(MODEL)
 	@MOCAP_DIR=$(abspath $(MOCAP)) MOTIONC=$(abspath build/rel/motionc) bash tests/bench/run.sh build/rel/bench
 
 .PHONY: build-bench
