@@ -601,8 +601,8 @@ static void test_retarget_zero_length_links(void **state)
     synthetic_free(&s);
 }
 
-static void expect_retarget_error(const synthetic *s, const skeleton *src, const motion *sm, const skeleton *dst,
-                                  const char *map_text, const char *want)
+static void expect_retarget_error(const skeleton *src, const motion *sm, const skeleton *dst, const char *map_text,
+                                  const char *want)
 {
     joint_map map;
     diag_sink d;
@@ -613,7 +613,6 @@ static void expect_retarget_error(const synthetic *s, const skeleton *src, const
     assert_int_equal(out.nframes, 0);
     char got[600];
     assert_string_equal(diag_first_error(&d, got, sizeof got), want);
-    (void)s;
     joint_map_free(&map);
     diag_sink_free(&d);
 }
@@ -623,16 +622,16 @@ static void test_retarget_errors(void **state)
     (void)state;
     synthetic s;
     synthetic_init(&s, 3);
-    expect_retarget_error(&s, &s.tpose, &s.src, &s.maya, "root Hips\nlthigh UpLeg_X\n",
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlthigh UpLeg_X\n",
                           "t.map:2: error: 'UpLeg_X' is not a joint of the target skeleton");
-    expect_retarget_error(&s, &s.tpose, &s.src, &s.maya, "root Hips\nlthig UpLeg_L\n",
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlthig UpLeg_L\n",
                           "t.map:2: error: 'lthig' is not a joint of the source skeleton");
-    expect_retarget_error(&s, &s.tpose, &s.src, &s.maya, "lthigh UpLeg_L\n",
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "lthigh UpLeg_L\n",
                           "t.map: error: the source root 'root' is not mapped (it carries the translation)");
-    expect_retarget_error(&s, &s.tpose, &s.src, &s.maya, "root Hips\nlshin UpLeg_L\nlthigh Leg_L\n",
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlshin UpLeg_L\nlthigh Leg_L\n",
                           "t.map:2: error: 'lshin UpLeg_L' does not follow the hierarchies: the nearest mapped joint "
                           "above 'lshin' is 'lthigh', above 'UpLeg_L' it is 'Hips'");
-    expect_retarget_error(&s, &s.tpose, &s.src, &s.maya, "root Hips\nlshin Root\n",
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlshin Root\n",
                           "t.map:2: error: 'lshin Root' does not follow the hierarchies: the nearest mapped joint "
                           "above 'lshin' is 'root', above 'Root' it is '(none)'");
     motion short_ref;
