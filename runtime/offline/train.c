@@ -15,6 +15,7 @@
 #include "runtime/offline/cluster_tree_build.h"
 #include "runtime/offline/dtw.h"
 #include "runtime/offline/gmm_fit.h"
+#include "runtime/offline/linalg.h"
 #include "runtime/offline/pca.h"
 #include "runtime/synth/model_store.h"
 
@@ -28,6 +29,14 @@
  * per canonical frame stay above MODEL_WARP_MIN_RATE). */
 #define CANONICAL_SUBSTEPS 2
 #define CURVE_SUBSET 64 /* clips the error curves and the spatial component search use */
+/* Planted contact points (held_contacts): a point is planted where it is within
+ * PLANT_HEIGHT_CM of its lowest height in the clip, and held in the canonical
+ * frames where at least PLANT_FRACTION of the clips have it planted (on the
+ * default walks, 0.75 .. 0.85 all bring the reconstructed steps' slide under the
+ * capture's; 0.5 leaves frames where the mean foot still moves, 0.95 too few). */
+#define PLANT_HEIGHT_CM 1.0
+#define PLANT_FRACTION 0.8
+#define NCONTACT 4
 
 /* One segment of one clip, root-normalised. */
 typedef struct {
@@ -818,15 +827,16 @@ static void recon_free(recon *r)
     memset(r, 0, sizeof *r);
 }
 
-/* Joint positions of weighted frame parameters. */
-static void recon_fk(recon *r, double *params, vec3 *gpos)
+/* Joint positions of weighted frame parameters (unweighted in place). */
+static void weighted_fk(const trainer *t, double *params, vec3 *tr, quat *rot, vec3 *gpos)
 {
-    const trainer *t = r->t;
     motion_model shape = shape_of(t);
     weigh_rows(t->weights, t->ndims, params, 1, 1);
-    model_params_to_pose(&shape, params, r->tr, r->rot);
-    fk_pose(&t->target, r->tr, r->rot, gpos, NULL);
+    model_params_to_pose(&shape, params, tr, rot);
+    fk_pose(&t->target, tr, rot, gpos, NULL);
 }
+
+static void recon_fk(recon *r, double *params, vec3 *gpos) { weighted_fk(r->t, params, r->tr, r->rot, gpos); }
 
 /* Measures `count` evenly spread clips (all when count >= n), starting from the mean (k = 0). */
 static int recon_init(recon *r, const trainer *t, const group_data *gd, int count, diag_sink *d)
@@ -894,6 +904,198 @@ static double recon_error(recon *r)
         }
     }
     return sum / ((double)r->count * N * nj);
+}
+
+/* ------------------------------------------------------------ planted contacts */
+
+static const seg_role contact_roles[NCONTACT] = {SEG_ROLE_LEFT_FOOT, SEG_ROLE_RIGHT_FOOT, SEG_ROLE_LEFT_TOE,
+                                                 SEG_ROLE_RIGHT_TOE};
+
+typedef struct {
+    double *params; /* [ndims] */
+    vec3 *tr, *gpos;
+    quat *rot;
+} fk_scratch;
+
+static int fk_scratch_init(fk_scratch *s, const trainer *t, diag_sink *d)
+{
+    int nj = t->target.njoints;
+    s->params = malloc((size_t)t->ndims * sizeof *s->params);
+    s->tr = malloc((size_t)nj * sizeof *s->tr);
+    s->gpos = malloc((size_t)nj * sizeof *s->gpos);
+    s->rot = malloc((size_t)nj * sizeof *s->rot);
+    if (s->params && s->tr && s->gpos && s->rot) return 0;
+    free(s->params);
+    free(s->tr);
+    free(s->gpos);
+    free(s->rot);
+    return diag_error(d, NULL, 0, 0, "out of memory");
+}
+
+static void fk_scratch_free(fk_scratch *s)
+{
+    free(s->params);
+    free(s->tr);
+    free(s->gpos);
+    free(s->rot);
+}
+
+/* Positions (cm) of the contact points for one frame of weighted parameters. */
+static void contact_positions(const trainer *t, fk_scratch *s, const double *weighted, vec3 *out)
+{
+    memcpy(s->params, weighted, (size_t)t->ndims * sizeof(double));
+    weighted_fk(t, s->params, s->tr, s->rot, s->gpos);
+    for (int q = 0; q < NCONTACT; q++) out[q] = s->gpos[t->body.joint[contact_roles[q]]];
+}
+
+/* held[u * NCONTACT + q]: contact point q is planted at canonical frame u in at
+ * least PLANT_FRACTION of the aligned clips. */
+static int held_contacts(const trainer *t, const group_data *gd, unsigned char *held, diag_sink *d)
+{
+    int N = gd->N, nd = gd->ndims;
+    int *count = calloc((size_t)N * NCONTACT, sizeof *count);
+    vec3 *pos = malloc((size_t)N * NCONTACT * sizeof *pos);
+    fk_scratch s;
+    if (!count || !pos || fk_scratch_init(&s, t, d)) {
+        free(count);
+        free(pos);
+        return count && pos ? -1 : diag_error(d, NULL, 0, 0, "out of memory");
+    }
+    for (int i = 0; i < gd->n; i++) {
+        double lo[NCONTACT];
+        for (int q = 0; q < NCONTACT; q++) lo[q] = INFINITY;
+        for (int u = 0; u < N; u++) {
+            contact_positions(t, &s, gd->aligned + ((size_t)i * N + u) * nd, pos + (size_t)u * NCONTACT);
+            for (int q = 0; q < NCONTACT; q++) lo[q] = fmin(lo[q], pos[u * NCONTACT + q].y);
+        }
+        for (int u = 0; u < N; u++)
+            for (int q = 0; q < NCONTACT; q++) count[u * NCONTACT + q] += pos[u * NCONTACT + q].y <= lo[q] + PLANT_HEIGHT_CM;
+    }
+    for (int k = 0; k < N * NCONTACT; k++) held[k] = count[k] >= PLANT_FRACTION * gd->n;
+    fk_scratch_free(&s);
+    free(count);
+    free(pos);
+    return 0;
+}
+
+/* Removes from every clip's (weighted) spline coefficients, relative to their
+ * mean, what would move a held contact point (held_contacts) horizontally from
+ * one canonical frame to the next, linearised at the mean curve: the rows of G
+ * (one per held point, frame pair and horizontal axis) map coefficients to
+ * those displacements, and each clip's deviation y becomes y - G^T (G G^T)^+ G y.
+ * The spatial FPCA then only finds components that keep the planted feet of the
+ * mean, so neither truncating it nor sampling latents makes them slide: the
+ * feet stay put only through the exact interplay of the hips and leg
+ * parameters, which truncated components lose (on the default walks the decoded
+ * training steps slid 4.35 cm/s without this, the capture 4.11, 3.92 with it;
+ * what is removed is 0.2 % of the variance). */
+static int hold_planted_contacts(const trainer *t, group_data *gd, diag_sink *d)
+{
+    int N = gd->N, nd = gd->ndims, nco = gd->ncoefs;
+    size_t nc = (size_t)nco * nd;
+    unsigned char *held = malloc((size_t)N * NCONTACT);
+    int rc = held ? held_contacts(t, gd, held, d) : diag_error(d, NULL, 0, 0, "out of memory");
+    int nrows = 0;
+    for (int u = 0; !rc && u + 1 < N; u++)
+        for (int q = 0; q < NCONTACT; q++) nrows += 2 * (held[u * NCONTACT + q] && held[(u + 1) * NCONTACT + q]);
+    if (rc || nrows == 0) {
+        free(held);
+        return rc;
+    }
+    /* Jacobians of the contact positions at the mean curve, per canonical frame:
+     * jac[((u * NCONTACT + q) * 2 + axis) * nd + k], axis 0 = x, 1 = z */
+    double *mean = calloc(nc, sizeof *mean), *frame = malloc((size_t)nd * sizeof *frame);
+    double *jac = malloc((size_t)N * NCONTACT * 2 * nd * sizeof *jac);
+    double *g = calloc((size_t)nrows * nc, sizeof *g), *ggt = malloc((size_t)nrows * nrows * sizeof *ggt);
+    double *w = malloc((size_t)nrows * sizeof *w), *z = malloc((size_t)nrows * nrows * sizeof *z);
+    double *gy = malloc((size_t)nrows * sizeof *gy), *coord = malloc((size_t)nrows * sizeof *coord),
+           *b0 = malloc((size_t)nco * sizeof *b0),
+           *b1 = malloc((size_t)nco * sizeof *b1), *y = malloc(nc * sizeof *y);
+    bspline *basis = bspline_create(nco, 0, N - 1, d);
+    fk_scratch s;
+    if (!basis) rc = -1;
+    else if (!mean || !frame || !jac || !g || !ggt || !w || !z || !gy || !coord || !b0 || !b1 || !y)
+        rc = diag_error(d, NULL, 0, 0, "out of memory");
+    else rc = fk_scratch_init(&s, t, d);
+    if (!rc) {
+        for (int i = 0; i < gd->n; i++)
+            for (size_t k = 0; k < nc; k++) mean[k] += gd->scoef[(size_t)i * nc + k] / gd->n;
+        for (int u = 0; u < N; u++) {
+            bspline_eval(basis, mean, nd, u, frame);
+            for (int k = 0; k < nd; k++) {
+                /* central differences, steps of 1e-4 parameter units (weighted: x the weight) */
+                double h = 1e-4 * t->weights[k], keep = frame[k];
+                vec3 plus[NCONTACT], minus[NCONTACT];
+                frame[k] = keep + h;
+                contact_positions(t, &s, frame, plus);
+                frame[k] = keep - h;
+                contact_positions(t, &s, frame, minus);
+                frame[k] = keep;
+                for (int q = 0; q < NCONTACT; q++) {
+                    double *j = jac + ((size_t)(u * NCONTACT + q) * 2) * nd + k;
+                    j[0] = (plus[q].x - minus[q].x) / (2 * h);
+                    j[nd] = (plus[q].z - minus[q].z) / (2 * h);
+                }
+            }
+        }
+        fk_scratch_free(&s);
+        int r = 0;
+        for (int u = 0; u + 1 < N; u++) {
+            bspline_basis(basis, u, b0);
+            bspline_basis(basis, u + 1, b1);
+            for (int q = 0; q < NCONTACT; q++) {
+                if (!held[u * NCONTACT + q] || !held[(u + 1) * NCONTACT + q]) continue;
+                for (int axis = 0; axis < 2; axis++, r++) {
+                    const double *j0 = jac + ((size_t)(u * NCONTACT + q) * 2 + axis) * nd;
+                    const double *j1 = jac + ((size_t)((u + 1) * NCONTACT + q) * 2 + axis) * nd;
+                    double *row = g + (size_t)r * nc;
+                    for (int c = 0; c < nco; c++)
+                        for (int k = 0; k < nd; k++) row[(size_t)c * nd + k] = b1[c] * j1[k] - b0[c] * j0[k];
+                }
+            }
+        }
+        linalg_mul_abt(nrows, nrows, (int)nc, g, g, ggt);
+        rc = linalg_sym_eigen(nrows, ggt, w, z, d);
+    }
+    for (int i = 0; !rc && i < gd->n; i++) {
+        double *c = gd->scoef + (size_t)i * nc;
+        for (size_t k = 0; k < nc; k++) y[k] = c[k] - mean[k];
+        for (int r = 0; r < nrows; r++) {
+            double acc = 0;
+            const double *row = g + (size_t)r * nc;
+            for (size_t k = 0; k < nc; k++) acc += row[k] * y[k];
+            gy[r] = acc;
+        }
+        /* y -= G^T (G G^T)^+ G y through the eigenbasis of G G^T; eigenvalues below
+         * 1e-12 of the largest belong to dependent rows and are dropped */
+        for (int a = 0; a < nrows; a++) {
+            double acc = 0;
+            for (int r = 0; r < nrows; r++) acc += z[(size_t)r * nrows + a] * gy[r];
+            coord[a] = w[a] > 1e-12 * w[nrows - 1] ? acc / w[a] : 0;
+        }
+        for (int r = 0; r < nrows; r++) {
+            double acc = 0;
+            for (int a = 0; a < nrows; a++) acc += z[(size_t)r * nrows + a] * coord[a];
+            const double *row = g + (size_t)r * nc;
+            for (size_t k = 0; k < nc; k++) y[k] -= acc * row[k];
+        }
+        for (size_t k = 0; k < nc; k++) c[k] = mean[k] + y[k];
+    }
+    free(held);
+    free(mean);
+    free(frame);
+    free(jac);
+    free(g);
+    free(ggt);
+    free(w);
+    free(z);
+    free(gy);
+    free(coord);
+    free(b0);
+    free(b1);
+    free(y);
+    bspline_destroy(basis);
+    return rc;
 }
 
 /* Spatial components kept: at least the variance fraction, and more while the
@@ -1097,6 +1299,7 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
     }
     if (!rc) rc = keep_durations(&gd, NULL, d);
     double recon = 0;
+    if (!rc) rc = hold_planted_contacts(t, &gd, d);
     if (!rc) rc = pca_fit(&gd.sp, gd.scoef, gd.n, (int)nc, 1.0, d);
     if (!rc) rc = choose_spatial_components(t, &gd, mf->variance, mf->recon_tolerance_cm, &recon, d);
     if (!rc) rc = pca_fit(&gd.tp, gd.tcoef, gd.n, gd.ntcoefs, 1.0, d);

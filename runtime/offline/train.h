@@ -60,8 +60,11 @@
  * mean squared displacement (cm^2) of the joints and end sites (hips
  * translation x 100; a joint's quaternion x 2 x the RMS lever arm of the
  * points it moves) → B-spline fit per dimension (basis count from the error
- * curve, reported) → spatial FPCA in the weighted space (the model stores
- * unweighted bases); temporal FPCA of the Z-transformed warps, whose coefficients
+ * curve, reported) → the coefficient variations that would move a planted foot
+ * (ankle or ball, in the canonical frames where most clips have it within 1 cm
+ * of its lowest height; linearised at the mean) projected out, so that no
+ * latent makes planted feet slide → spatial FPCA in the weighted space (the
+ * model stores unweighted bases); temporal FPCA of the Z-transformed warps, whose coefficients
  * are shifted so that decoded clips keep their durations (the spline and the
  * PCA smooth the log increments, which by Jensen's inequality shortens them)
  * → GMM by EM with K by AIC → cluster tree on 1000 GMM samples → labels (mean

@@ -557,11 +557,9 @@ static double constraint_weight(const ik_constraint *c, int f, int blend)
     return blend > 0 ? ik_blend_weight(1.0 - (double)dist / blend) : 0;
 }
 
-/* The target of c on a frame where it has weight w: the way from where the
- * unedited pose has the effector (gpos, grot) to the constraint. */
-static ik_target blended_target(const ik_constraint *c, double w, const vec3 *gpos, const quat *grot)
+ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, const quat *grot)
 {
-    ik_target t = c->target;
+    ik_target t = *target;
     if (w >= 1) return t;
     vec3 p = gpos[t.joint];
     if (t.has_position) t.position = vec3_lerp(p, t.position, w);
@@ -573,32 +571,22 @@ static ik_target blended_target(const ik_constraint *c, double w, const vec3 *gp
     return t;
 }
 
-int ik_edit_clip(const ik_rig *rig, motion *m, const ik_constraint *cons, int ncons, int blend_frames,
-                 const ik_options *opt, ik_report *report, diag_sink *d)
+int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_targets_fn targets_at, void *user,
+                   const ik_options *opt, ik_report *report, diag_sink *d)
 {
     if (m->njoints != rig->skel->njoints) return diag_error(d, NULL, 0, 0, "ik: motion and skeleton differ in joints");
-    if (blend_frames < 0) return diag_error(d, NULL, 0, 0, "ik: blend window must be >= 0 frames");
-    for (int i = 0; i < ncons; i++)
-        if (cons[i].first < 0 || cons[i].last < cons[i].first || cons[i].last >= m->nframes)
-            return diag_error(d, NULL, 0, 0, "ik: constraint %d frames [%d, %d] outside the clip's [0, %d]", i,
-                              cons[i].first, cons[i].last, m->nframes - 1);
+    if (first < 0) first = 0;
+    if (last > m->nframes - 1) last = m->nframes - 1;
     vec3 gpos[SKEL_MAX_JOINTS];
     quat grot[SKEL_MAX_JOINTS];
     ik_report acc = {0};
-    for (int f = 0; f < m->nframes; f++) {
+    for (int f = first; f <= last; f++) {
         ik_chain chain = {0};
         ik_target targets[IK_MAX_TARGETS];
-        int nt = 0, full = 0;
-        for (int i = 0; i < ncons; i++) {
-            double w = constraint_weight(&cons[i], f, blend_frames);
-            if (w <= 0) continue;
-            if (nt == 0) fk_frame(rig->skel, m, f, gpos, grot);
-            if (nt == IK_MAX_TARGETS)
-                return diag_error(d, NULL, 0, 0, "ik: more than %d constraints on frame %d", IK_MAX_TARGETS, f);
-            if (ik_chain_merge(&chain, &cons[i].chain, d) != 0) return -1;
-            targets[nt++] = blended_target(&cons[i], w, gpos, grot);
-            full |= w >= 1;
-        }
+        int full = 0;
+        fk_frame(rig->skel, m, f, gpos, grot);
+        int nt = targets_at(user, f, gpos, grot, &chain, targets, &full, d);
+        if (nt < 0) return -1;
         if (nt == 0) continue;
         quat *rot = motion_rot(m, f);
         ik_report r;
@@ -613,4 +601,47 @@ int ik_edit_clip(const ik_rig *rig, motion *m, const ik_constraint *cons, int nc
     }
     if (report) *report = acc;
     return 0;
+}
+
+typedef struct {
+    const ik_constraint *cons;
+    int ncons, blend;
+} clip_edit;
+
+static int clip_targets(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain, ik_target *targets,
+                        int *full, diag_sink *d)
+{
+    const clip_edit *e = user;
+    int nt = 0;
+    for (int i = 0; i < e->ncons; i++) {
+        double w = constraint_weight(&e->cons[i], f, e->blend);
+        if (w <= 0) continue;
+        if (nt == IK_MAX_TARGETS)
+            return diag_error(d, NULL, 0, 0, "ik: more than %d constraints on frame %d", IK_MAX_TARGETS, f);
+        if (ik_chain_merge(chain, &e->cons[i].chain, d) != 0) return -1;
+        targets[nt++] = ik_blend_target(&e->cons[i].target, w, gpos, grot);
+        *full |= w >= 1;
+    }
+    return nt;
+}
+
+int ik_edit_clip(const ik_rig *rig, motion *m, const ik_constraint *cons, int ncons, int blend_frames,
+                 const ik_options *opt, ik_report *report, diag_sink *d)
+{
+    if (m->njoints != rig->skel->njoints) return diag_error(d, NULL, 0, 0, "ik: motion and skeleton differ in joints");
+    if (blend_frames < 0) return diag_error(d, NULL, 0, 0, "ik: blend window must be >= 0 frames");
+    int first = m->nframes, last = -1;
+    for (int i = 0; i < ncons; i++) {
+        if (cons[i].first < 0 || cons[i].last < cons[i].first || cons[i].last >= m->nframes)
+            return diag_error(d, NULL, 0, 0, "ik: constraint %d frames [%d, %d] outside the clip's [0, %d]", i,
+                              cons[i].first, cons[i].last, m->nframes - 1);
+        if (cons[i].first - blend_frames < first) first = cons[i].first - blend_frames;
+        if (cons[i].last + blend_frames > last) last = cons[i].last + blend_frames;
+    }
+    clip_edit e = {cons, ncons, blend_frames};
+    if (last < 0) {
+        if (report) memset(report, 0, sizeof *report);
+        return 0;
+    }
+    return ik_edit_frames(rig, m, first, last, clip_targets, &e, opt, report, d);
 }

@@ -169,4 +169,26 @@ typedef struct {
 int ik_edit_clip(const ik_rig *rig, motion *m, const ik_constraint *cons, int ncons, int blend_frames,
                  const ik_options *opt, ik_report *report, diag_sink *d);
 
+/* The target on a frame where it has weight w in [0, 1]: the way from where
+ * the unedited pose has the effector (gpos, grot: global, of that frame) to
+ * target — position lerped, orientation slerped, aim point lerped from where
+ * the unedited pose looks. */
+ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, const quat *grot);
+
+/* What to reach on frame f of an edit: fills chain (starts empty) and up to
+ * IK_MAX_TARGETS targets from the unedited pose's global positions and
+ * rotations; sets *full when a target has its full weight there (the report
+ * covers those frames).  Returns the number of targets (0: the frame stays as
+ * it is) or -1 after reporting an error. */
+typedef int (*ik_frame_targets_fn)(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain,
+                                   ik_target *targets, int *full, diag_sink *d);
+
+/* Motion editing with targets computed per frame (moving targets, targets
+ * relative to the body, several effectors): frames [first, last] (clamped to
+ * the clip) are solved one by one, each from its unedited pose; ik_edit_clip
+ * is this with its constraints' blended targets.  Quaternions keep the
+ * hemisphere of the previous frame. */
+int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_targets_fn targets_at, void *user,
+                   const ik_options *opt, ik_report *report, diag_sink *d);
+
 #endif

@@ -58,6 +58,7 @@ static void action_free(sidecar_action *a)
     for (size_t i = 0; i < a->nevents; i++) free(a->events[i].object);
     free(a->events);
     free(a->constraints);
+    free(a->composition);
 }
 
 void sidecar_free(sidecar *s)
@@ -116,6 +117,16 @@ sidecar_prim *sidecar_add_prim(sidecar_action *a, const char *name, int first, i
     p->origin = origin;
     p->loglik = loglik;
     return p;
+}
+
+int sidecar_add_composition(sidecar_action *a, const char *text)
+{
+    size_t old = a->composition ? strlen(a->composition) : 0, n = old + strlen(text) + 3;
+    char *c = realloc(a->composition, n);
+    if (!c) return -1;
+    snprintf(c + old, n - old, "%s%s", old ? "; " : "", text);
+    a->composition = c;
+    return 0;
 }
 
 sidecar_label *sidecar_add_label(sidecar_action *a, const char *label, int frame)
@@ -198,6 +209,7 @@ static json_t *action_json(const sidecar_action *a)
         if (a->source_text) json_object_set_new(src, "text", jstr(a->source_text));
         json_object_set_new(o, "source", src);
     }
+    if (a->composition) json_object_set_new(o, "composition", jstr(a->composition));
     json_object_set_new(o, "frames", jrange(a->first, a->last));
     json_t *prims = json_array();
     for (size_t i = 0; i < a->nprims; i++) {
@@ -206,6 +218,7 @@ static json_t *action_json(const sidecar_action *a)
         json_object_set_new(po, "name", jstr(p->name));
         json_object_set_new(po, "frames", jrange(p->first, p->last));
         json_object_set_new(po, "origin", jstr(p->origin == SIDECAR_CAPTURED ? "captured" : "composed"));
+        if (p->variant[0]) json_object_set_new(po, "variant", jstr(p->variant));
         json_object_set_new(po, "loglik", jnum(p->loglik));
         json_array_append_new(prims, po);
     }
@@ -441,6 +454,9 @@ static int parse_action(rctx *c, size_t ai, json_t *ao, sidecar *s)
     sidecar_action *a = sidecar_add_action(s, index, &proto);
     if (!a) return rerr(c, "out of memory");
     a->has_source = src != NULL;
+    json_t *comp = json_object_get(ao, "composition");
+    if (comp && !json_is_string(comp)) return rerr(c, "\"composition\": expected a string");
+    if (comp && sidecar_add_composition(a, json_string_value(comp))) return rerr(c, "out of memory");
     if (get_range(c, ao, "frames", &a->first, &a->last)) return -1;
     json_t *arr = get_array(c, ao, "primitives");
     if (!arr) return -1;
@@ -450,16 +466,20 @@ static int parse_action(rctx *c, size_t ai, json_t *ao, sidecar *s)
         char name[SIDECAR_NAME_MAX];
         int first = 0, last = 0;
         double ll = 0;
-        json_t *origin = json_object_get(po, "origin");
+        json_t *origin = json_object_get(po, "origin"), *variant = json_object_get(po, "variant");
         const char *on = json_is_string(origin) ? json_string_value(origin) : "";
+        const char *vn = json_is_string(variant) ? json_string_value(variant) : "";
         if (!json_is_object(po)) return rerr(c, "expected an object");
         if (get_name(c, po, "name", name) || get_range(c, po, "frames", &first, &last) ||
             get_num(c, po, "loglik", &ll))
             return -1;
         if (strcmp(on, "captured") && strcmp(on, "composed"))
             return rerr(c, "\"origin\": expected \"captured\" or \"composed\"");
-        if (!sidecar_add_prim(a, name, first, last, on[1] == 'a' ? SIDECAR_CAPTURED : SIDECAR_COMPOSED, ll))
-            return rerr(c, "out of memory");
+        if (variant && strcmp(vn, "mirrored") && strcmp(vn, "symmetric"))
+            return rerr(c, "\"variant\": expected \"mirrored\" or \"symmetric\"");
+        sidecar_prim *sp = sidecar_add_prim(a, name, first, last, on[1] == 'a' ? SIDECAR_CAPTURED : SIDECAR_COMPOSED, ll);
+        if (!sp) return rerr(c, "out of memory");
+        snprintf(sp->variant, sizeof sp->variant, "%s", vn);
     }
     set_path(c, "actions[%zu]", ai);
     if (!(arr = get_array(c, ao, "labels"))) return -1;

@@ -25,11 +25,18 @@
  *       "action": "walk", "hand": "none",
  *       "source": {"file": "cell.wi", "line": 1, "column": 1, "text": "walk to the rack."},
  *                                         present when the IR had one
+ *       "composition": "reach/retrieve pickRight mirrored to the left hand; IK ...",
+ *                                         present when parts were composed: what was
+ *                                         captured, what was built and how
  *       "frames": [0, 180],
  *       "primitives": [
  *         {"name": "walk_beginLeftStance", "frames": [0, 24], "origin": "captured",
+ *          "variant": "mirrored",         optional: "mirrored" (the other hand's
+ *                                         primitive in a mirror) | "symmetric" (one
+ *                                         arm's motion mirrored onto the other)
  *          "loglik": -12.5}               origin: "captured" (decoded from the
- *                                         model) | "composed" (built from others);
+ *                                         model) | "composed" (built procedurally:
+ *                                         holds, pushes, turns; loglik 0);
  *                                         loglik: the GMM log density of its latent
  *       ],
  *       "labels": [{"label": "contact", "frame": 40}],
@@ -77,6 +84,7 @@ typedef struct {
     char name[SIDECAR_NAME_MAX]; /* model primitive, e.g. "walk_leftStance" */
     int first, last;
     sidecar_origin origin;
+    char variant[16];            /* "" as captured, "mirrored", "symmetric" */
     double loglik;
 } sidecar_prim;
 
@@ -113,6 +121,7 @@ typedef struct {
     ir_hand hand;
     int has_source;
     char *source_file, *source_text; /* NULL when absent */
+    char *composition;               /* how a composed action was made; NULL for captured ones */
     int source_line, source_col;
     int first, last;
     sidecar_prim *prims;
@@ -148,6 +157,8 @@ sidecar_label *sidecar_add_label(sidecar_action *a, const char *label, int frame
 sidecar_event *sidecar_add_event(sidecar_action *a, ir_event_kind kind, const char *label, const char *joint,
                                  const char *object, int frame);
 sidecar_constraint *sidecar_add_constraint(sidecar_action *a);
+/* Appends "; text" (or text) to the action's composition. */
+int sidecar_add_composition(sidecar_action *a, const char *text);
 
 /* Writes the format above; "-" = stdout, otherwise atomically.  0 or -1. */
 int sidecar_write_file(const sidecar *s, const char *path, diag_sink *d);

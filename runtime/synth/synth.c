@@ -1,5 +1,5 @@
 /* synth.c — graph walk, latent optimisation, seams and assembly (see synth.h). */
-#include "runtime/synth/synth.h"
+#include "runtime/synth/synth_int.h"
 
 #include <limits.h>
 #include <math.h>
@@ -11,15 +11,11 @@
 #include "runtime/core/bspline.h"
 #include "runtime/core/rng.h"
 #include "runtime/synth/footlock.h"
-#include "runtime/synth/ik.h"
 #include "runtime/synth/solver.h"
 
-#define MAX_ACTION_PRIMS 8   /* a keyframe action's walk (reach, retrieve, ...) */
-#define MAX_KEYS 4           /* keyframe constraints on one primitive */
 #define MAX_OPTIONS 16       /* graph successors tried per step */
 #define MAX_WINDOW 8
 #define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
-#define SYNTH_IK_ITERATIONS 20 /* per edited pose: reachable targets converge in a few */
 #define SCREEN_MARGIN 8.0    /* step options refined: initial cost (-log-likelihood units) within this of the best */
 
 void synth_options_default(synth_options *o)
@@ -33,7 +29,7 @@ void synth_options_default(synth_options *o)
     o->footlock = 1;
 }
 
-static double now_s(void)
+double synth_now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -41,7 +37,7 @@ static double now_s(void)
 }
 
 /* The angle in [-pi, pi]. */
-static double wrap_angle(double a) { return remainder(a, 2 * GEOM_PI); }
+double synth_wrap_angle(double a) { return remainder(a, 2 * GEOM_PI); }
 
 /* Facing of a rotation: where it turns +Z, as an angle about +Y from +Z toward +X. */
 static double heading_of(quat q)
@@ -59,67 +55,14 @@ static vec3 rot_y(double a, vec3 v)
 
 /* ================================================================ context */
 
-struct synth_ctx;
-static double body_facing(const struct synth_ctx *c, const vec3 *gpos, const quat *grot);
-
 /* Per primitive: spline bases for linear maps and the latent box. */
-typedef struct {
+typedef struct prim_aux {
     bspline *spatial, *temporal;
     double *lo, *hi; /* [dim] latent bounds */
     double *node_ll, *sample_ll; /* GMM log density of the tree's points, NAN until needed */
     double *node_turn, *sample_turn; /* their facing change (prim_turn), NAN until needed */
     double *mean0, *M0, *mean1, *M1; /* lin_at the first and last frame, NULL until needed */
 } prim_aux;
-
-/* The output under construction. */
-typedef struct {
-    vec3 *trans;
-    quat *rot;
-    int n, cap, nj;
-} mbuf;
-
-typedef struct synth_ctx {
-    const motion_model *m;
-    const synth_options *o;
-    diag_sink *d;
-    model_decoder *dec;
-    prim_aux *aux;
-    int nj, nd, root;
-    double *bone_cm;   /* [nj] 2 x bone length: cm per unit of quaternion difference */
-    double *basis;     /* scratch [max ncoefs] */
-    double *gmm_scratch;
-    motion tmp;        /* one decoded primitive */
-    mbuf out;
-    /* the state where the output ends */
-    vec3 pos;          /* hips floor point (y = floor height) */
-    double heading;    /* radians */
-    uint64_t problems; /* rng stream per optimisation problem */
-    int facing_joints[4]; /* left/right hip, left/right shoulder (-1: use the hips' heading) */
-    int nfacing_params, facing_params[64]; /* frame parameters the body facing depends on */
-    int nfacing_chain, facing_chain[SKEL_MAX_JOINTS]; /* those joints and the facing joints, parents first */
-    unsigned char facing_rot[SKEL_MAX_JOINTS]; /* per chain entry: its global rotation is used */
-    synth_stats st;
-    ik_rig rig;
-    int has_rig;
-    /* what was placed, for the foot locking and IK editing after the last action */
-    struct placed_prim *placed;
-    int nplaced, placed_cap;
-    struct placed_key *keys;
-    int nkeys, keys_cap;
-    int ref_frame; /* the IK rig's reference pose: where the first keyframe action starts */
-} synth_ctx;
-
-/* A primitive in the output: its first frame, length and label frames. */
-typedef struct placed_prim {
-    int prim, first, n;
-    int labels[MODEL_MAX_LABELS];
-} placed_prim;
-
-/* A keyframe constraint and the output frame of its label. */
-typedef struct placed_key {
-    const ir_constraint *con;
-    int frame;
-} placed_key;
 
 static int mbuf_reserve(mbuf *b, int n)
 {
@@ -136,8 +79,9 @@ static int mbuf_reserve(mbuf *b, int n)
     return 0;
 }
 
-/* One more zeroed element of a growing array, or NULL. */
-static void *grow_array(void **items, int *n, int *cap, size_t size)
+int synth_reserve(synth_ctx *c, int nframes) { return mbuf_reserve(&c->out, nframes); }
+
+void *synth_grow(void **items, int *n, int *cap, size_t size)
 {
     if (*n == *cap) {
         int nc = *cap ? 2 * *cap : 16;
@@ -152,8 +96,6 @@ static void *grow_array(void **items, int *n, int *cap, size_t size)
     return e;
 }
 
-static vec3 *out_trans(synth_ctx *c, int f) { return c->out.trans + (size_t)f * c->nj; }
-static quat *out_rot(synth_ctx *c, int f) { return c->out.rot + (size_t)f * c->nj; }
 
 /* Affine map of a primitive's frame parameters at canonical time u:
  * params = mean[nd] + M[nd x nspatial] s. */
@@ -546,7 +488,7 @@ static double params_facing(const prim_problem *pp, const double *params, int fr
         quat r = quat_normalize(quat_make(q[0], q[1], q[2], q[3]));
         pp->grot[j] = par < 0 ? r : quat_mul(pp->grot[par], r);
     }
-    return body_facing(c, pp->gpos, pp->grot);
+    return synth_body_facing(c, pp->gpos, pp->grot);
 }
 
 /* The body facing at the primitive's last frame in its own frame (its first
@@ -582,7 +524,7 @@ static double prim_turn_grad(const prim_problem *pp, const double *s, double *gr
         /* forward differences: the map is smooth and the quaternion entries are O(1) */
         double keep = q[i], h = 1e-7;
         q[i] = keep + h;
-        double dq = wrap_angle(params_facing(pp, q, at) - t) / h;
+        double dq = synth_wrap_angle(params_facing(pp, q, at) - t) / h;
         q[i] = keep;
         for (int k = at; k < c->nfacing_chain; k++) {
             pp->gpos[c->facing_chain[k]] = gpos[k];
@@ -600,7 +542,7 @@ static double prim_turn(const prim_problem *pp, const double *s) { return prim_t
 static double face_residual(const prim_problem *pp, double turn)
 {
     double k = SYNTH_FACING_CM_PER_RAD / pp->sigma_face;
-    return wrap_angle(pp->heading + turn - pp->tface) * k;
+    return synth_wrap_angle(pp->heading + turn - pp->tface) * k;
 }
 
 static int res_face(void *user, const double *const *params, double *r, double **jac)
@@ -932,10 +874,18 @@ static int problem_solve(prim_problem *pp, double *x, double *cost)
 
 /* ================================================================ assembly */
 
-static void seam_from_output(synth_ctx *c, seam_state *ss)
+/* The state the output ends in; for a mirrored primitive, as the mirror shows it. */
+static void seam_from_output(synth_ctx *c, prim_variant variant, seam_state *ss)
 {
     int last = c->out.n - 1;
     const quat *q = out_rot(c, last), *qp = out_rot(c, last > 0 ? last - 1 : last);
+    quat mq[SKEL_MAX_JOINTS], mqp[SKEL_MAX_JOINTS];
+    if (variant == VARIANT_MIRRORED) {
+        mirror_pose(&c->mirror, c->heading, q, mq);
+        mirror_pose(&c->mirror, c->heading, qp, mqp);
+        q = mq;
+        qp = mqp;
+    }
     for (int j = 0; j < c->nj; j++) {
         ss->q[j] = q[j];
         quat p = quat_hemisphere(qp[j], q[j]);
@@ -974,13 +924,46 @@ static int seam_from_plan(synth_ctx *c, const prim_problem *pp, const double *x,
  * join frame is shared with the output's last frame and the pose and velocity
  * mismatch there decays over SYNTH_SEAM_BLEND_FRAMES.  *first receives the
  * output frame of the primitive's frame 0; labels[i] its label frames (output). */
-static int append_prim(synth_ctx *c, int prim, const double *x, int *first, int *labels)
+/* The shoulder whose arm a symmetric variant of prim replaces: the one of the
+ * hand its action does not name ("pickRight": the left shoulder). */
+static int symmetric_side_root(const synth_ctx *c, int prim)
+{
+    const char *act = c->m->prims[prim].action;
+    size_t n = strlen(act);
+    int right = n >= 5 && strcmp(act + n - 5, "Right") == 0;
+    return ir_joint_lookup(&c->m->skel, right ? "LeftShoulder" : "RightShoulder");
+}
+
+/* The decoded clip in c->tmp (its own frame: frame 0 faces +Z) made the variant. */
+static void apply_variant(synth_ctx *c, int prim, int n, prim_variant variant)
+{
+    if (variant == VARIANT_AS_CAPTURED) return;
+    int side_root = variant == VARIANT_SYMMETRIC ? symmetric_side_root(c, prim) : -1;
+    quat mirrored[SKEL_MAX_JOINTS];
+    vec3 gp[SKEL_MAX_JOINTS];
+    quat gr[SKEL_MAX_JOINTS];
+    for (int k = 0; k < n; k++) {
+        quat *rt = motion_rot(&c->tmp, k);
+        if (variant == VARIANT_MIRRORED) {
+            mirror_pose(&c->mirror, 0, rt, mirrored);
+            memcpy(rt, mirrored, (size_t)c->nj * sizeof *rt);
+            vec3 *tr = motion_trans(&c->tmp, k);
+            tr[c->root].x = -tr[c->root].x;
+        } else if (side_root >= 0) {
+            fk_frame(&c->m->skel, &c->tmp, k, gp, gr);
+            mirror_copy_side(&c->mirror, side_root, synth_body_facing(c, gp, gr), rt);
+        }
+    }
+}
+
+static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant variant, int *first, int *labels)
 {
     const model_primitive *p = &c->m->prims[prim];
     int n = model_decode_nframes(c->dec, prim, x);
     int rel[MODEL_MAX_LABELS];
     if (n > c->tmp.nframes || model_decode(c->dec, prim, x, &c->tmp, 0, rel) != n)
         return diag_error(c->d, NULL, 0, 0, "primitive %s decodes to %d frames", p->name, n);
+    apply_variant(c, prim, n, variant);
     int nj = c->nj, root = c->root;
     double th = c->heading;
     quat qy = quat_from_axis_angle(vec3_make(0, 1, 0), th);
@@ -989,7 +972,7 @@ static int append_prim(synth_ctx *c, int prim, const double *x, int *first, int 
     vec3 gp[SKEL_MAX_JOINTS];
     quat gr[SKEL_MAX_JOINTS];
     fk_frame(&c->m->skel, &c->tmp, n - 1, gp, gr);
-    double turn = body_facing(c, gp, gr);
+    double turn = synth_body_facing(c, gp, gr);
     for (int k = 0; k < n; k++) {
         vec3 *tr = motion_trans(&c->tmp, k);
         quat *rt = motion_rot(&c->tmp, k);
@@ -1000,7 +983,7 @@ static int append_prim(synth_ctx *c, int prim, const double *x, int *first, int 
     }
     int join = c->out.n > 0;
     int base = join ? c->out.n - 1 : 0;
-    if (mbuf_reserve(&c->out, base + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    if (synth_reserve(c, base + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
     if (!join) {
         memcpy(c->out.trans, c->tmp.trans, (size_t)n * nj * sizeof(vec3));
         memcpy(c->out.rot, c->tmp.rot, (size_t)n * nj * sizeof(quat));
@@ -1047,25 +1030,21 @@ static int append_prim(synth_ctx *c, int prim, const double *x, int *first, int 
     /* the state: hips floor point and heading where the primitive ends */
     vec3 end = out_trans(c, c->out.n - 1)[root];
     c->pos = vec3_make(end.x, c->pos.y, end.z);
-    c->heading = wrap_angle(th + turn);
+    c->heading = synth_wrap_angle(th + turn);
     *first = base;
     for (int i = 0; i < p->nlabels; i++) labels[i] = base + rel[i];
     c->st.nprims++;
-    placed_prim *pl = grow_array((void **)&c->placed, &c->nplaced, &c->placed_cap, sizeof *pl);
+    placed_prim *pl = synth_grow((void **)&c->placed, &c->nplaced, &c->placed_cap, sizeof *pl);
     if (!pl) return diag_error(c->d, NULL, 0, 0, "out of memory");
     pl->prim = prim;
     pl->first = base;
     pl->n = n;
+    pl->mirrored = variant == VARIANT_MIRRORED;
     memcpy(pl->labels, labels, sizeof pl->labels);
     return 0;
 }
 
 /* ================================================================ primitive sets */
-
-typedef struct {
-    int n;
-    int idx[64];
-} prim_set;
 
 static const char *hand_suffix(ir_hand h)
 {
@@ -1077,22 +1056,24 @@ static const char *hand_suffix(ir_hand h)
     }
 }
 
-static void set_of_name(const motion_model *m, const char *action, prim_set *s)
+void synth_prims_named(const motion_model *m, const char *action, prim_set *s)
 {
     s->n = 0;
-    for (int i = 0; i < m->nprims && s->n < 64; i++)
+    for (int i = 0; i < m->nprims && s->n < MAX_PRIM_SET; i++)
         if (strcmp(m->prims[i].action, action) == 0) s->idx[s->n++] = i;
 }
 
-/* The model's primitives for an action: "walk"; "carryRight" or else "carry";
+/* The model's primitives for an action: "walk"; "carryRight" or else "carry" or else "walk";
  * "pickRight", "placeLeft", ... */
 static void prims_for_action(const motion_model *m, const ir_action *a, prim_set *s)
 {
     char name[MODEL_NAME_MAX];
     const char *base = ir_action_name(a->kind);
     snprintf(name, sizeof name, "%s%s", base, hand_suffix(a->hand));
-    set_of_name(m, name, s);
-    if (s->n == 0 && a->hand != IR_HAND_NONE && a->kind == IR_CARRY) set_of_name(m, base, s);
+    synth_prims_named(m, name, s);
+    /* carry: the model's carry steps, else its walk with the arms composed over it (compose_hold_layer) */
+    if (s->n == 0 && a->kind == IR_CARRY) synth_prims_named(m, base, s);
+    if (s->n == 0 && a->kind == IR_CARRY) synth_prims_named(m, ir_action_name(IR_WALK), s);
 }
 
 static int in_set(const prim_set *s, int prim)
@@ -1133,29 +1114,32 @@ static int prim_label(const model_primitive *p, const char *label)
     return -1;
 }
 
-static int set_has_label(const motion_model *m, const prim_set *s, const char *label)
-{
-    for (int i = 0; i < s->n; i++)
-        if (prim_label(&m->prims[s->idx[i]], label) >= 0) return 1;
-    return 0;
-}
 
 /* ================================================================ actions */
 
-/* Per action being synthesised: its sidecar entry and where it started. */
-typedef struct {
-    const ir_action *a;
-    sidecar_action *sa;
-    int first_frame;
-} action_run;
+int synth_record(synth_ctx *c, action_run *ar, const char *name, int first, sidecar_origin origin, double ll,
+                 const char *variant)
+{
+    sidecar_prim *sp = sidecar_add_prim(ar->sa, name, first, c->out.n - 1, origin, ll);
+    if (!sp) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    snprintf(sp->variant, sizeof sp->variant, "%s", variant ? variant : "");
+    return 0;
+}
 
-static int record_prim(synth_ctx *c, action_run *ar, int prim, const double *x, int first, const int *labels)
+static const char *variant_name(prim_variant v)
+{
+    return v == VARIANT_MIRRORED ? "mirrored" : v == VARIANT_SYMMETRIC ? "symmetric" : NULL;
+}
+
+/* The primitive and, when labels is not NULL, its label frames (actions that
+ * compose their own timeline give their labels themselves). */
+static int record_prim(synth_ctx *c, action_run *ar, int prim, const double *x, int first, const int *labels,
+                       prim_variant variant)
 {
     const model_primitive *p = &c->m->prims[prim];
     double ll = gmm_log_density(&p->density, x, c->gmm_scratch);
-    if (!sidecar_add_prim(ar->sa, p->name, first, c->out.n - 1, SIDECAR_CAPTURED, ll))
-        return diag_error(c->d, NULL, 0, 0, "out of memory");
-    for (int i = 0; i < p->nlabels; i++) {
+    if (synth_record(c, ar, p->name, first, SIDECAR_CAPTURED, ll, variant_name(variant))) return -1;
+    for (int i = 0; labels && i < p->nlabels; i++) {
         int dup = 0;
         for (size_t k = 0; k < ar->sa->nlabels; k++)
             dup |= strcmp(ar->sa->labels[k].label, p->labels[i].name) == 0 && ar->sa->labels[k].frame == labels[i];
@@ -1289,7 +1273,7 @@ static int res_window(void *user, const double *const *params, double *r, double
         double sg = i == n - 1 ? w->end_sigma : SYNTH_SIGMA_STEP_CM;
         r[3 * i] = (px - st->tx) / sg;
         r[3 * i + 1] = (pz - st->tz) / sg;
-        r[3 * i + 2] = isfinite(st->tface) ? wrap_angle(h[i + 1] - st->tface) * SYNTH_FACING_CM_PER_RAD / sg : 0.0;
+        r[3 * i + 2] = isfinite(st->tface) ? synth_wrap_angle(h[i + 1] - st->tface) * SYNTH_FACING_CM_PER_RAD / sg : 0.0;
     }
     if (!jac) return 0;
     double grad[MAX_LATENT];
@@ -1375,7 +1359,7 @@ static void window_optimise(synth_ctx *c, plan_step *steps, int n)
     diag_sink_free(&quiet);
 }
 
-static const ir_constraint *find_trajectory(const synth_ctx *c, const ir_action *a)
+const ir_constraint *synth_find_trajectory(const synth_ctx *c, const ir_action *a)
 {
     for (size_t i = 0; i < a->nconstraints; i++)
         if (a->constraints[i].kind == IR_TRAJECTORY && a->constraints[i].joint_index == c->root)
@@ -1418,7 +1402,7 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
     vec3 pos = c->pos;
     double heading = c->heading, arc = 0;
     int cur = -1;
-    if (!rc && c->out.n > 0) seam_from_output(c, &seams[0]);
+    if (!rc && c->out.n > 0) seam_from_output(c, VARIANT_AS_CAPTURED, &seams[0]);
     while (!rc && nsteps < max_steps) {
         prim_set opt;
         next_options(c->m, &set, cur, &opt);
@@ -1434,7 +1418,7 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
             /* an end step once it can cover what is left */
             end_now |= p->type == MODEL_PRIM_END && remaining <= fabs(p->stats.median_step_cm) + 0.5 * min_step;
         }
-        double t_step = now_s();
+        double t_step = synth_now();
         /* every option gets an initial guess; Levenberg–Marquardt refines those whose
          * guess is within SCREEN_MARGIN of the best, and the cheapest refined one is kept.
          * First pass: end steps when the end is near, else the others; second: anything. */
@@ -1487,14 +1471,14 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
             }
         }
         if (rc || !have) break;
-        step_time[nsteps] = now_s() - t_step;
+        step_time[nsteps] = synth_now() - t_step;
         steps[nsteps] = best;
         if (seam_from_plan(c, &best.pp, best.x, &seams[(nsteps + 1) % 2])) rc = -1;
         double dx, dz;
         step_delta(&best.pp, best.x, &dx, &dz);
         vec3 d = rot_y(heading, vec3_make(dx, 0, dz));
         pos = vec3_make(pos.x + d.x, pos.y, pos.z + d.z);
-        heading = wrap_angle(heading + prim_turn(&best.pp, best.x));
+        heading = synth_wrap_angle(heading + prim_turn(&best.pp, best.x));
         cur = best.pp.prim;
         nsteps++;
         if (best.final) break;
@@ -1506,11 +1490,11 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
         window_optimise(c, steps + nsteps - T, T);
     }
     for (int i = 0; !rc && i < nsteps; i++) {
-        double t0 = now_s();
+        double t0 = synth_now();
         int first, labels[MODEL_MAX_LABELS];
-        rc = append_prim(c, steps[i].pp.prim, steps[i].x, &first, labels);
-        if (!rc) rc = record_prim(c, ar, steps[i].pp.prim, steps[i].x, first, labels);
-        double dt = now_s() - t0 + step_time[i];
+        rc = append_prim(c, steps[i].pp.prim, steps[i].x, VARIANT_AS_CAPTURED, &first, labels);
+        if (!rc) rc = record_prim(c, ar, steps[i].pp.prim, steps[i].x, first, labels, VARIANT_AS_CAPTURED);
+        double dt = synth_now() - t0 + step_time[i];
         if (dt > c->st.prim_seconds_max) c->st.prim_seconds_max = dt;
     }
     for (int i = 0; i < nsteps; i++) plan_step_free(&steps[i]);
@@ -1523,7 +1507,7 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
 
 static int run_trajectory(synth_ctx *c, action_run *ar)
 {
-    const ir_constraint *tc = find_trajectory(c, ar->a);
+    const ir_constraint *tc = synth_find_trajectory(c, ar->a);
     prim_set set;
     prims_for_action(c->m, ar->a, &set);
     return follow_path(c, ar, &set, tc->traj.points, (int)tc->traj.npoints,
@@ -1546,157 +1530,135 @@ static int run_sidestep(synth_ctx *c, action_run *ar)
     vec3 dir = vec3_make(sin(c->heading + side), 0, cos(c->heading + side));
     ir_point pts[2] = {ir_point_floor(c->pos.x, c->pos.z),
                        ir_point_floor(c->pos.x + pr->distance_cm * dir.x, c->pos.z + pr->distance_cm * dir.z)};
-    return follow_path(c, ar, &set, pts, 2, c->heading, 1);
+    double face = c->heading;
+    /* a hips path (the compiler's) says exactly where the step ends and facing what */
+    const ir_constraint *tc = synth_find_trajectory(c, ar->a);
+    if (tc) {
+        const ir_point *end = &tc->traj.points[tc->traj.npoints - 1];
+        if ((end->mask & (IR_AXIS_X | IR_AXIS_Z)) == (IR_AXIS_X | IR_AXIS_Z)) pts[1] = ir_point_floor(end->p.x, end->p.z);
+        if (tc->traj.has_end_facing) face = tc->traj.end_facing_deg * GEOM_DEG;
+    }
+    return follow_path(c, ar, &set, pts, 2, face, 1);
 }
 
 /* ---------------------------------------------------------------- keyframes */
 
-/* The joints IK may move for a keyframe joint: the arm (with stiff spine helpers)
- * for a hand, neck and head for the head; -1 for other joints (left to the latent). */
-static int ik_chain_for(synth_ctx *c, int joint, ik_chain *chain)
+static int in_subtree(const skeleton *sk, int root, int j)
 {
-    int left = ir_joint_lookup(&c->m->skel, "LeftHand"), right = ir_joint_lookup(&c->m->skel, "RightHand");
-    int head = ir_joint_lookup(&c->m->skel, "Head");
-    diag_sink quiet;
-    diag_sink_init(&quiet);
-    int rc = -1;
-    if (joint == left || joint == right)
-        rc = ik_chain_arm(&c->rig, joint == left ? IK_SIDE_LEFT : IK_SIDE_RIGHT, 1, chain, &quiet);
-    else if (joint == head)
-        rc = ik_chain_head(&c->rig, chain, &quiet);
-    diag_sink_free(&quiet);
+    for (; j >= 0; j = sk->joints[j].parent)
+        if (j == root) return 1;
+    return 0;
+}
+
+/* A key as the primitive of a variant sees it: joints of the mirrored side
+ * (all of them for a mirrored primitive, the replaced arm's for a symmetric
+ * one) become their mirror joints and their targets the mirror image. */
+static void key_for_variant(const synth_ctx *c, int prim, prim_variant variant, const synth_key *k, int *joint,
+                            ir_point *target)
+{
+    *joint = k->joint;
+    *target = k->target;
+    int flip = variant == VARIANT_MIRRORED ||
+               (variant == VARIANT_SYMMETRIC && in_subtree(&c->m->skel, symmetric_side_root(c, prim), k->joint));
+    if (!flip) return;
+    *joint = c->mirror.joint[k->joint];
+    if (k->target.mask == IR_AXIS_ALL) target->p = mirror_point(k->target.p, c->pos, c->heading);
+}
+
+/* The best successor of *cur in set for the keys, optimised: its index
+ * (*best), latent (*bx, malloc'd) and its keys' largest miss in cm (*miss).
+ * 1 when the set has no successor. */
+static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant, int cur,
+                      const synth_key *keys, int nkeys, const synth_end *end, int *best, double **bx, double *miss)
+{
+    prim_set opt;
+    next_options(c->m, set, cur, &opt);
+    *best = -1;
+    *bx = NULL;
+    *miss = 0;
+    if (opt.n == 0) return 1;
+    double best_cost = HUGE_VAL;
+    int rc = 0;
+    seam_state ss;
+    if (c->out.n > 0) seam_from_output(c, variant, &ss);
+    for (int i = 0; i < opt.n && !rc; i++) {
+        const model_primitive *p = &c->m->prims[opt.idx[i]];
+        prim_problem pp;
+        if (problem_init(&pp, c, opt.idx[i], c->pos, c->heading)) return -1;
+        pp.seam = c->out.n > 0 ? &ss : NULL;
+        if (end) {
+            /* a mirrored primitive ends where the mirror image of the end state is */
+            int mir = variant == VARIANT_MIRRORED;
+            vec3 e = mir ? mirror_point(end->pos, c->pos, c->heading) : end->pos;
+            pp.has_pos = pp.has_face = 1;
+            pp.tx = e.x;
+            pp.tz = e.z;
+            pp.tface = mir ? 2 * c->heading - end->facing : end->facing;
+            pp.sigma_pos = pp.sigma_face = SYNTH_SIGMA_STEP_CM;
+        }
+        for (int k = 0; k < nkeys && !rc; k++) {
+            int li = prim_label(p, keys[k].label), joint;
+            ir_point target;
+            if (li < 0) continue;
+            key_for_variant(c, opt.idx[i], variant, &keys[k], &joint, &target);
+            rc = problem_add_key(&pp, joint, target, p->labels[li].time, SYNTH_SIGMA_KEY_CM);
+            if (!rc && keys[k].has_time) {
+                /* seconds from the action's start (the frame it joins at) to frames from this primitive's */
+                int start = ar->first_frame > 0 ? ar->first_frame - 1 : 0, base = c->out.n > 0 ? c->out.n - 1 : 0;
+                key_term *kt = &pp.keys[pp.nkeys - 1];
+                kt->has_time = 1;
+                kt->frame = keys[k].time_s * c->m->fps - (base - start);
+            }
+        }
+        double *x = rc ? NULL : malloc((size_t)pp.dim * sizeof *x);
+        double cost;
+        if (!rc && !x) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
+        if (!rc) rc = problem_solve(&pp, x, &cost);
+        if (!rc && cost < best_cost) {
+            free(*bx);
+            *bx = x;
+            *best = opt.idx[i];
+            best_cost = cost;
+            *miss = 0;
+            for (int k = 0; k < pp.nkeys; k++)
+                *miss = fmax(*miss, vec3_dist(key_position(&pp, &pp.keys[k], x), pp.keys[k].target));
+        } else {
+            free(x);
+        }
+        problem_free(&pp);
+    }
+    if (!rc && *best < 0) rc = diag_error(c->d, NULL, 0, 0, "no primitive could be optimised");
+    if (rc) {
+        free(*bx);
+        *bx = NULL;
+    }
     return rc;
 }
 
-/* IK editing (seed 2.2.4 with joint limits) of what the latent optimisation left. */
-static int edit_keys(synth_ctx *c, const placed_key *keys, int nkeys)
+int synth_step_miss(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant,
+                    const synth_key *keys, int nkeys, double *miss)
 {
-    if (!c->o->ik || nkeys == 0) return 0;
-    if (!c->has_rig) {
-        /* reference standing pose: the frame the first keyframe action starts from */
-        int f = c->ref_frame > 0 ? c->ref_frame : 0;
-        if (ik_rig_init(&c->rig, &c->m->skel, out_trans(c, f), out_rot(c, f), c->d)) return -1;
-        c->has_rig = 1;
-    }
-    ik_constraint cons[IK_MAX_TARGETS];
-    int n = 0;
-    for (int i = 0; i < nkeys && n < IK_MAX_TARGETS; i++) {
-        const ir_keyframe *k = &keys[i].con->key;
-        ik_constraint *ic = &cons[n];
-        memset(ic, 0, sizeof *ic);
-        if (ik_chain_for(c, keys[i].con->joint_index, &ic->chain)) continue;
-        ic->first = ic->last = keys[i].frame;
-        ic->target.joint = keys[i].con->joint_index;
-        if (k->position.mask == IR_AXIS_ALL) {
-            ic->target.has_position = 1;
-            ic->target.position = k->position.p;
-        } else if (k->position.mask) {
-            /* free components keep what the motion has there */
-            vec3 *gpos = malloc((size_t)c->nj * sizeof *gpos);
-            if (!gpos) return diag_error(c->d, NULL, 0, 0, "out of memory");
-            fk_pose(&c->m->skel, out_trans(c, ic->first), out_rot(c, ic->first), gpos, NULL);
-            vec3 p = gpos[ic->target.joint];
-            free(gpos);
-            for (int a = 0; a < 3; a++)
-                if (k->position.mask & (1u << a)) p = vec3_set(p, a, vec3_get(k->position.p, a));
-            ic->target.has_position = 1;
-            ic->target.position = p;
-        }
-        if (k->has_orientation) {
-            ic->target.has_orientation = 1;
-            ic->target.orientation = k->orientation;
-        }
-        n++;
-    }
-    if (n == 0) return 0;
-    motion view = {c->out.n, c->nj, c->m->fps, c->out.trans, c->out.rot};
-    ik_options io;
-    ik_options_default(&io);
-    io.max_iterations = SYNTH_IK_ITERATIONS;
-    ik_report rep;
-    return ik_edit_clip(&c->rig, &view, cons, n, SYNTH_SEAM_BLEND_FRAMES, &io, &rep, c->d);
+    int best;
+    double *bx;
+    int rc = step_solve(c, ar, set, variant, -1, keys, nkeys, NULL, &best, &bx, miss);
+    free(bx);
+    return rc;
 }
 
-static int run_keyframes(synth_ctx *c, action_run *ar)
+int synth_step(synth_ctx *c, action_run *ar, const prim_set *set, prim_variant variant, int *cur,
+               const synth_key *keys, int nkeys, const synth_end *end, int *first, int *labels)
 {
-    const ir_action *a = ar->a;
-    prim_set set;
-    prims_for_action(c->m, a, &set);
-    int cur = -1, rc = 0;
-    if (c->ref_frame < 0) c->ref_frame = c->out.n > 0 ? c->out.n - 1 : 0;
-    char done[64] = {0}; /* constraints already placed */
-    for (int step = 0; step < MAX_ACTION_PRIMS && !rc; step++) {
-        prim_set opt;
-        next_options(c->m, &set, cur, &opt);
-        if (opt.n == 0) break;
-        double t0 = now_s(), best_cost = HUGE_VAL;
-        int best = -1;
-        double *bx = NULL;
-        seam_state ss;
-        if (c->out.n > 0) seam_from_output(c, &ss);
-        for (int i = 0; i < opt.n && !rc; i++) {
-            const model_primitive *p = &c->m->prims[opt.idx[i]];
-            prim_problem pp;
-            if (problem_init(&pp, c, opt.idx[i], c->pos, c->heading)) {
-                rc = -1;
-                break;
-            }
-            pp.seam = c->out.n > 0 ? &ss : NULL;
-            for (size_t k = 0; k < a->nconstraints && !rc && k < sizeof done; k++) {
-                const ir_constraint *con = &a->constraints[k];
-                int li = con->kind == IR_KEYFRAME ? prim_label(p, con->key.label) : -1;
-                if (li < 0 || done[k]) continue;
-                rc = problem_add_key(&pp, con->joint_index, con->key.position, p->labels[li].time,
-                                     SYNTH_SIGMA_KEY_CM);
-                if (!rc && con->key.has_time) {
-                    /* seconds from the action's start (the frame it joins at) to frames from this primitive's */
-                    int start = ar->first_frame > 0 ? ar->first_frame - 1 : 0, base = c->out.n > 0 ? c->out.n - 1 : 0;
-                    key_term *kt = &pp.keys[pp.nkeys - 1];
-                    kt->has_time = 1;
-                    kt->frame = con->key.time_s * c->m->fps - (base - start);
-                }
-            }
-            double *x = rc ? NULL : malloc((size_t)pp.dim * sizeof *x);
-            double cost;
-            if (!rc && !x) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
-            if (!rc) rc = problem_solve(&pp, x, &cost);
-            if (!rc && cost < best_cost) {
-                free(bx);
-                bx = x;
-                best = opt.idx[i];
-                best_cost = cost;
-            } else {
-                free(x);
-            }
-            problem_free(&pp);
-        }
-        if (rc || best < 0) {
-            free(bx);
-            break;
-        }
-        const model_primitive *p = &c->m->prims[best];
-        int first, labels[MODEL_MAX_LABELS];
-        rc = append_prim(c, best, bx, &first, labels);
-        if (!rc) rc = record_prim(c, ar, best, bx, first, labels);
-        for (size_t k = 0; !rc && k < a->nconstraints && k < sizeof done; k++) {
-            const ir_constraint *con = &a->constraints[k];
-            int li = con->kind == IR_KEYFRAME ? prim_label(p, con->key.label) : -1;
-            if (li < 0 || done[k]) continue;
-            done[k] = 1;
-            placed_key *pk = grow_array((void **)&c->keys, &c->nkeys, &c->keys_cap, sizeof *pk);
-            if (!pk) {
-                rc = diag_error(c->d, NULL, 0, 0, "out of memory");
-                break;
-            }
-            pk->con = con;
-            pk->frame = labels[li];
-        }
-        free(bx);
-        double dt = now_s() - t0;
-        if (dt > c->st.prim_seconds_max) c->st.prim_seconds_max = dt;
-        cur = best;
-        if (p->type == MODEL_PRIM_END) break;
-    }
+    double t0 = synth_now(), miss;
+    int best;
+    double *bx;
+    int rc = step_solve(c, ar, set, variant, *cur, keys, nkeys, end, &best, &bx, &miss);
+    if (rc) return rc;
+    rc = append_prim(c, best, bx, variant, first, labels);
+    if (!rc) rc = record_prim(c, ar, best, bx, *first, NULL, variant);
+    free(bx);
+    double dt = synth_now() - t0;
+    if (dt > c->st.prim_seconds_max) c->st.prim_seconds_max = dt;
+    if (!rc) *cur = best;
     return rc;
 }
 
@@ -1704,7 +1666,7 @@ static int run_keyframes(synth_ctx *c, action_run *ar)
 
 /* A standing pose to start from when the plan begins without motion: the
  * first frame of the model's first start primitive at its GMM mean. */
-static int ensure_pose(synth_ctx *c)
+int synth_ensure_pose(synth_ctx *c)
 {
     if (c->out.n > 0) return 0;
     int prim = 0;
@@ -1717,7 +1679,7 @@ static int ensure_pose(synth_ctx *c)
     int first, labels[MODEL_MAX_LABELS];
     double h = c->heading;
     vec3 pos = c->pos;
-    if (append_prim(c, prim, p->density.means, &first, labels)) return -1;
+    if (append_prim(c, prim, p->density.means, VARIANT_AS_CAPTURED, &first, labels)) return -1;
     c->out.n = 1; /* keep the first frame only: a pose, not the primitive */
     c->st.nprims--;
     c->nplaced--;
@@ -1726,22 +1688,37 @@ static int ensure_pose(synth_ctx *c)
     return 0;
 }
 
-static int run_wait(synth_ctx *c, action_run *ar)
+int synth_hold(synth_ctx *c, int n)
 {
-    const ir_action *a = ar->a;
-    double dur = (a->params.present & IR_PARAM_DURATION) ? a->params.duration_s : 1.0;
-    int n = (int)lround(dur * c->m->fps);
-    if (ensure_pose(c)) return -1;
+    if (synth_ensure_pose(c)) return -1;
     int base = c->out.n - 1;
-    if (mbuf_reserve(&c->out, base + 1 + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    if (synth_reserve(c, base + 1 + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
     for (int k = 1; k <= n; k++) {
         memcpy(out_trans(c, base + k), out_trans(c, base), (size_t)c->nj * sizeof(vec3));
         memcpy(out_rot(c, base + k), out_rot(c, base), (size_t)c->nj * sizeof(quat));
     }
     c->out.n = base + 1 + n;
-    if (!sidecar_add_prim(ar->sa, "hold", base, c->out.n - 1, SIDECAR_COMPOSED, 0))
-        return diag_error(c->d, NULL, 0, 0, "out of memory");
     return 0;
+}
+
+ik_rig *synth_rig(synth_ctx *c)
+{
+    if (c->has_rig) return &c->rig;
+    if (synth_ensure_pose(c)) return NULL;
+    int f = c->out.n - 1;
+    if (ik_rig_init(&c->rig, &c->m->skel, out_trans(c, f), out_rot(c, f), c->d)) return NULL;
+    c->has_rig = 1;
+    return &c->rig;
+}
+
+static int run_wait(synth_ctx *c, action_run *ar)
+{
+    const ir_action *a = ar->a;
+    double dur = (a->params.present & IR_PARAM_DURATION) ? a->params.duration_s : 1.0;
+    if (synth_ensure_pose(c)) return -1;
+    int base = c->out.n - 1;
+    if (synth_hold(c, (int)lround(dur * c->m->fps))) return -1;
+    return synth_record(c, ar, "hold", base, SIDECAR_COMPOSED, 0, NULL);
 }
 
 /* ================================================================ dispatch */
@@ -1760,7 +1737,7 @@ static const char *action_where(const ir_plan *plan, const ir_action *a, ir_loc 
     return a->source.file ? a->source.file : plan->name;
 }
 
-static int act_error(const ir_plan *plan, const ir_action *a, ir_loc loc, diag_sink *d, const char *msg)
+int synth_action_error(const ir_plan *plan, const ir_action *a, ir_loc loc, diag_sink *d, const char *msg)
 {
     ir_loc l;
     const char *file = action_where(plan, a, loc, &l);
@@ -1772,7 +1749,7 @@ static int no_primitive(const ir_plan *plan, const ir_action *a, diag_sink *d)
     char msg[160];
     snprintf(msg, sizeof msg, "the model has no primitive for %s%s%s", ir_action_name(a->kind),
              a->hand != IR_HAND_NONE ? " with the hand " : "", a->hand != IR_HAND_NONE ? ir_hand_name(a->hand) : "");
-    return act_error(plan, a, a->loc, d, msg);
+    return synth_action_error(plan, a, a->loc, d, msg);
 }
 
 static int check_trajectory(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d)
@@ -1791,54 +1768,14 @@ static int check_trajectory(const motion_model *m, const ir_plan *plan, const ir
         snprintf(msg, sizeof msg, "%s supports only a trajectory of the hips (%s), not a %s on %s",
                  ir_action_name(a->kind), m->skel.joints[m->root_joint].name,
                  con->kind == IR_TRAJECTORY ? "trajectory" : "keyframe", con->joint);
-        rc = act_error(plan, a, con->loc, d, msg);
+        rc = synth_action_error(plan, a, con->loc, d, msg);
     }
     if (!has) {
         char msg[160];
         snprintf(msg, sizeof msg, "%s needs a trajectory constraint on the hips (%s)", ir_action_name(a->kind),
                  m->skel.joints[m->root_joint].name);
-        rc = act_error(plan, a, a->loc, d, msg);
+        rc = synth_action_error(plan, a, a->loc, d, msg);
     }
-    return rc;
-}
-
-static int check_keyframes(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d)
-{
-    prim_set set;
-    prims_for_action(m, a, &set);
-    if (set.n == 0) return no_primitive(plan, a, d);
-    int rc = 0;
-    char msg[240];
-    if (a->nconstraints > 64) return act_error(plan, a, a->loc, d, "more than 64 constraints on one action");
-    for (size_t i = 0; i < a->nconstraints; i++) {
-        const ir_constraint *con = &a->constraints[i];
-        if (con->kind != IR_KEYFRAME) {
-            snprintf(msg, sizeof msg, "%s supports only keyframe constraints", ir_action_name(a->kind));
-            rc = act_error(plan, a, con->loc, d, msg);
-        } else if (!set_has_label(m, &set, con->key.label)) {
-            snprintf(msg, sizeof msg, "the model's primitives for %s have no label \"%s\"", ir_action_name(a->kind),
-                     con->key.label);
-            rc = act_error(plan, a, con->key.label_loc, d, msg);
-        } else {
-            /* parts of a keyframe the runtime does not enforce yet: say so instead of dropping them silently */
-            const ir_keyframe *k = &con->key;
-            const char *part = k->has_direction ? "direction" : k->has_approach ? "approach" : NULL;
-            ir_loc at = k->has_direction ? k->direction_loc : k->approach_loc;
-            if (part) {
-                ir_loc l;
-                const char *file = action_where(plan, a, at, &l);
-                diag_add(d, DIAG_WARNING, file, l.line, l.col,
-                         "keyframe %s is not enforced yet (the joint gets only its position%s)", part,
-                         k->has_orientation ? " and orientation" : "");
-            }
-        }
-    }
-    for (size_t i = 0; i < a->nevents; i++)
-        if (!set_has_label(m, &set, a->events[i].label)) {
-            snprintf(msg, sizeof msg, "the model's primitives for %s have no label \"%s\" for the %s event",
-                     ir_action_name(a->kind), a->events[i].label, ir_event_name(a->events[i].kind));
-            rc = act_error(plan, a, a->events[i].loc, d, msg);
-        }
     return rc;
 }
 
@@ -1846,9 +1783,26 @@ static int check_sidestep(const motion_model *m, const ir_plan *plan, const ir_a
 {
     const ir_params *pr = &a->params;
     if (!(pr->present & IR_PARAM_DIRECTION) || pr->direction == IR_SIDE_NONE || !(pr->present & IR_PARAM_DISTANCE))
-        return act_error(plan, a, a->loc, d, "sidestep needs params.direction (left or right) and params.distance_cm");
+        return synth_action_error(plan, a, a->loc, d, "sidestep needs params.direction (left or right) and params.distance_cm");
     if (sidestep_prim(m, pr->direction) < 0) return no_primitive(plan, a, d);
-    if (a->nconstraints) return act_error(plan, a, a->loc, d, "sidestep takes no constraints (its params say where)");
+    return synth_check_hips_path_only(m, plan, a, d);
+}
+
+int synth_check_hips_path_only(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d)
+{
+    char msg[200];
+    int paths = 0;
+    for (size_t i = 0; i < a->nconstraints; i++) {
+        const ir_constraint *con = &a->constraints[i];
+        if (con->kind == IR_TRAJECTORY && con->joint_index == m->root_joint && !paths++) continue;
+        snprintf(msg, sizeof msg, "%s takes at most a trajectory of the hips (%s: where it ends, facing what)",
+                 ir_action_name(a->kind), m->skel.joints[m->root_joint].name);
+        return synth_action_error(plan, a, con->loc, d, msg);
+    }
+    if (a->nevents) {
+        snprintf(msg, sizeof msg, "%s takes no events", ir_action_name(a->kind));
+        return synth_action_error(plan, a, a->events[0].loc, d, msg);
+    }
     return 0;
 }
 
@@ -1856,7 +1810,7 @@ static int check_wait(const motion_model *m, const ir_plan *plan, const ir_actio
 {
     (void)m;
     if (a->nconstraints || a->nevents)
-        return act_error(plan, a, a->loc, d, "wait takes no constraints or events");
+        return synth_action_error(plan, a, a->loc, d, "wait takes no constraints or events");
     return 0;
 }
 
@@ -1867,9 +1821,14 @@ static const struct {
 } dispatch[] = {
     {IR_WALK, check_trajectory, run_trajectory},
     {IR_CARRY, check_trajectory, run_trajectory},
-    {IR_PICK, check_keyframes, run_keyframes},
-    {IR_PLACE, check_keyframes, run_keyframes},
+    {IR_PICK, compose_check_hand, compose_run_hand},
+    {IR_PLACE, compose_check_hand, compose_run_hand},
+    {IR_INSERT, compose_check_hand, compose_run_hand},
+    {IR_SCREW, compose_check_hand, compose_run_hand},
+    {IR_TRANSFER, compose_check_transfer, compose_run_transfer},
+    {IR_LOOK_AT, compose_check_look, compose_run_look},
     {IR_SIDESTEP, check_sidestep, run_sidestep},
+    {IR_TURN, compose_check_turn, compose_run_turn},
     {IR_WAIT, check_wait, run_wait},
 };
 
@@ -1924,8 +1883,35 @@ static void ctx_free(synth_ctx *c)
     free(c->out.trans);
     free(c->out.rot);
     free(c->placed);
-    free(c->keys);
+    for (int i = 0; i < SYNTH_NTRACKS; i++) track_free(&c->tracks[i]);
+    free(c->twists);
+    mirror_free(&c->mirror);
     if (c->has_rig) ik_rig_free(&c->rig);
+}
+
+/* The mirror map, measured on the model's standing pose: the first frame of
+ * its first start primitive at the GMM's first mean.  Without joint pairs the
+ * synthesis goes on without mirrored variants (has_mirror 0). */
+static void init_mirror(synth_ctx *c)
+{
+    int prim = -1;
+    for (int i = 0; i < c->m->nprims && prim < 0; i++)
+        if (c->m->prims[i].type == MODEL_PRIM_START) prim = i;
+    if (prim < 0) return;
+    if (model_decode(c->dec, prim, c->m->prims[prim].density.means, &c->tmp, 0, NULL) < 1) return;
+    vec3 gp[SKEL_MAX_JOINTS];
+    quat gr[SKEL_MAX_JOINTS];
+    fk_frame(&c->m->skel, &c->tmp, 0, gp, gr);
+    diag_sink quiet;
+    diag_sink_init(&quiet);
+    c->has_mirror = !mirror_init(&c->mirror, &c->m->skel, motion_rot(&c->tmp, 0), synth_body_facing(c, gp, gr), &quiet);
+    diag_sink_free(&quiet);
+    /* mirrored hands are what the variants are for */
+    int left = c->tracks[SYNTH_TRACK_LEFT].joint, right = c->tracks[SYNTH_TRACK_RIGHT].joint;
+    if (c->has_mirror && (left < 0 || right < 0 || c->mirror.joint[left] != right)) {
+        mirror_free(&c->mirror);
+        c->has_mirror = 0;
+    }
 }
 
 static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o, diag_sink *d)
@@ -1938,7 +1924,6 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
     c->nd = 3 + 4 * c->nj;
     c->root = m->root_joint;
     c->out.nj = c->nj;
-    c->ref_frame = -1;
     int ok = 1, max_c = 4, max_n = 2;
     size_t max_gmm = 1;
     c->aux = xcalloc((size_t)m->nprims, sizeof *c->aux, &ok);
@@ -2034,12 +2019,15 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
         for (int k = i + 1; k < c->nfacing_chain; k++)
             c->facing_rot[i] |= m->skel.joints[c->facing_chain[k]].parent == j;
     }
+    static const char *const track_names[SYNTH_NTRACKS] = {"LeftHand", "RightHand", "Head"};
+    for (int i = 0; i < SYNTH_NTRACKS; i++) c->tracks[i].joint = ir_joint_lookup(&m->skel, track_names[i]);
+    init_mirror(c);
     return 0;
 }
 
 /* Facing of the body as training measured it: the hips' and shoulders' left-right
  * axis turned to the front (atan2 of forward x, z). */
-static double body_facing(const synth_ctx *c, const vec3 *gpos, const quat *grot)
+double synth_body_facing(const synth_ctx *c, const vec3 *gpos, const quat *grot)
 {
     const int *j = c->facing_joints;
     if (j[0] < 0 || j[1] < 0 || j[2] < 0 || j[3] < 0) return heading_of(grot[c->root]);
@@ -2098,8 +2086,9 @@ static int measure_constraints(synth_ctx *c, sidecar *sc, const ir_plan *plan)
                 }
             scn->error_cm = sqrt(e2);
             if (con->kind == IR_KEYFRAME && scn->error_cm > SYNTH_KEY_WARN_CM) {
-                ir_loc l = con->loc.line ? con->loc : a->loc;
-                diag_add(c->d, DIAG_WARNING, plan->name, l.line, l.col,
+                ir_loc l;
+                const char *file = action_where(plan, a, con->loc, &l);
+                diag_add(c->d, DIAG_WARNING, file, l.line, l.col,
                          "%s misses its %s target by %.1f cm: outside what the model's %s primitives and IK editing "
                          "reach from where the worker stands",
                          scn->joint, scn->label, scn->error_cm, ir_action_name(a->kind));
@@ -2107,9 +2096,9 @@ static int measure_constraints(synth_ctx *c, sidecar *sc, const ir_plan *plan)
             if (con->kind == IR_TRAJECTORY && con->traj.has_end_facing) {
                 scn->has_facing = 1;
                 scn->target_facing_deg = con->traj.end_facing_deg;
-                scn->achieved_facing_deg = body_facing(c, gpos, grot) / GEOM_DEG;
+                scn->achieved_facing_deg = synth_body_facing(c, gpos, grot) / GEOM_DEG;
                 scn->facing_error_deg =
-                    fabs(wrap_angle((scn->achieved_facing_deg - scn->target_facing_deg) * GEOM_DEG)) / GEOM_DEG;
+                    fabs(synth_wrap_angle((scn->achieved_facing_deg - scn->target_facing_deg) * GEOM_DEG)) / GEOM_DEG;
             }
         }
     }
@@ -2126,6 +2115,7 @@ static int label_contacts(const synth_ctx *c, const placed_prim *pl, int side, u
 {
     static const char *const down[2] = {"left_contact", "right_contact"}, *const up[2] = {"left_liftoff", "right_liftoff"};
     const model_primitive *p = &c->m->prims[pl->prim];
+    if (pl->mirrored) side = 1 - side;
     int any = 0, first_kind = 1, first_frame = INT_MAX;
     for (int i = 0; i < p->nlabels; i++) {
         int d = strcmp(p->labels[i].name, down[0]) == 0 || strcmp(p->labels[i].name, down[1]) == 0;
@@ -2207,7 +2197,7 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
         sidecar_free(sc);
         return -1;
     }
-    double t0 = now_s();
+    double t0 = synth_now();
     synth_ctx c;
     if (ctx_init(&c, m, o, d)) {
         sidecar_free(sc);
@@ -2227,16 +2217,16 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
             break;
         }
         rc = dispatch[dispatch_of(a->kind)].run(&c, &ar);
+        if (!rc) rc = compose_hold_layer(&c, &ar);
         if (rc) break;
         ar.sa->first = c.out.n > 0 && ar.first_frame > 0 ? ar.first_frame : 0;
         ar.sa->last = c.out.n > 0 ? c.out.n - 1 : 0;
         if (ar.sa->first > ar.sa->last) ar.sa->first = ar.sa->last;
         rc = place_events(&c, &ar);
     }
-    if (!rc && c.out.n == 0) rc = ensure_pose(&c);
+    if (!rc && c.out.n == 0) rc = synth_ensure_pose(&c);
     if (!rc) rc = lock_feet(&c);
-    for (int k = 0; !rc && k < c.nkeys; k += IK_MAX_TARGETS)
-        rc = edit_keys(&c, c.keys + k, c.nkeys - k < IK_MAX_TARGETS ? c.nkeys - k : IK_MAX_TARGETS);
+    if (!rc) rc = compose_apply(&c);
     if (!rc) rc = measure_constraints(&c, sc, plan);
     if (!rc && motion_init(out, c.out.n, c.nj, m->fps)) rc = diag_error(d, NULL, 0, 0, "out of memory");
     if (!rc) {
@@ -2245,7 +2235,7 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
         sc->nframes = c.out.n;
     }
     c.st.nframes = c.out.n;
-    c.st.seconds = now_s() - t0;
+    c.st.seconds = synth_now() - t0;
     c.st.prim_seconds_mean = c.st.nprims ? c.st.seconds / c.st.nprims : 0;
     if (stats) *stats = c.st;
     ctx_free(&c);

@@ -181,10 +181,14 @@ static void test_pick_reaches_hand_target(void **state)
     int found = 0;
     for (size_t i = 0; i < a->nlabels; i++) found |= strcmp(a->labels[i].label, "contact") == 0;
     assert_true(found);
-    /* reach then retrieve, both captured */
-    assert_int_equal(a->nprims, 2);
+    /* captured reach, composed grasp, captured retrieve */
+    assert_int_equal(a->nprims, 3);
     assert_string_equal(a->prims[0].name, "pickRight_reach");
-    assert_int_equal(a->prims[1].origin, SIDECAR_CAPTURED);
+    assert_int_equal(a->prims[0].origin, SIDECAR_CAPTURED);
+    assert_string_equal(a->prims[1].name, "grasp");
+    assert_int_equal(a->prims[1].origin, SIDECAR_COMPOSED);
+    assert_int_equal(a->prims[2].origin, SIDECAR_CAPTURED);
+    assert_non_null(a->composition);
     /* the same pick with the contact 5 frames later than the model's own timing */
     int natural = a->constraints[0].frame, want = natural + 5;
     motion_free(&mo);
@@ -441,11 +445,18 @@ static void test_bad_plans_are_refused(void **state)
     ir_add_action(&p, IR_WALK);
     expect_refused(&p, "trajectory");
     ir_free(&p);
-    /* an action the model has no primitive for */
-    expect_keyframe_refused(IR_SCREW, IR_HAND_RIGHT, "Hand_R", "contact", vec3_make(0, 100, 50),
-                            "the model has no primitive for screw");
-    expect_keyframe_refused(IR_PICK, IR_HAND_LEFT, "Hand_L", "contact", vec3_make(0, 140, 60),
-                            "the model has no primitive for pick with the hand left");
+    /* hand tasks: keyframes on the hands, with their labels */
+    expect_keyframe_refused(IR_SCREW, IR_HAND_RIGHT, "Head", "contact", vec3_make(0, 100, 50),
+                            "screw takes keyframes on the hands only, not on Head");
+    /* look_at without the point, turn without the angle */
+    ir_plan_init(&p, "code");
+    ir_add_action(&p, IR_LOOK_AT);
+    expect_refused(&p, "look_at needs params.look_at");
+    ir_free(&p);
+    ir_plan_init(&p, "code");
+    ir_add_action(&p, IR_TURN);
+    expect_refused(&p, "turn needs params.angle_deg");
+    ir_free(&p);
     /* the test model has no sidesteps; a sidestep without a side is refused first */
     ir_plan_init(&p, "code");
     a = ir_add_action(&p, IR_SIDESTEP);
@@ -455,7 +466,8 @@ static void test_bad_plans_are_refused(void **state)
     expect_refused(&p, "the model has no primitive for sidestep");
     ir_free(&p);
     /* a label no primitive of the action has */
-    expect_keyframe_refused(IR_PICK, IR_HAND_RIGHT, "Hand_R", "grip", vec3_make(0, 140, 60), "no label \"grip\"");
+    expect_keyframe_refused(IR_PICK, IR_HAND_RIGHT, "Hand_R", "grip", vec3_make(0, 140, 60),
+                            "pick has the labels start_contact, contact and end_contact, not \"grip\"");
 }
 
 int main(void)

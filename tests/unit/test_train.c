@@ -1,12 +1,13 @@
 /* Training on a few real clips (Bandai-Namco walks, HDM05 grabs retargeted):
  * identical bytes from two runs, sampled walk steps whose planted feet slide no
- * more than the capture's, and clear errors with no model file for absent,
+ * more than the capture's (all the forward walks), and clear errors with no model file for absent,
  * corrupt or mis-specified data; FPCA reconstruction under 2 cm for every
  * primitive of a default-style manifest (the default model's reach, place, back
  * step and raise data, a few forward walks). */
 #include "tests/support/testmodel.h"
 #include "tests/support/testutil.h"
 
+#include <glob.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -173,53 +174,89 @@ static void planted_slide(const skeleton *s, const motion *mo, int stance_right,
     free(g);
 }
 
+#define WALK_FILES BANDAI "dataset-2_walk_%s_*.bvh"
+static const char *const walk_styles[] = {"normal", "masculine", "youthful"};
+
+/* The capture's leftStance (0) and rightStance (1) steps, cut as training cuts them. */
+static void capture_slide(double sum[2], long count[2])
+{
+    for (size_t st = 0; st < sizeof walk_styles / sizeof walk_styles[0]; st++) {
+        char rel[128];
+        snprintf(rel, sizeof rel, WALK_FILES, walk_styles[st]);
+        glob_t gl;
+        assert_int_equal(glob(test_mocap_path(rel), 0, NULL, &gl), 0);
+        for (size_t i = 0; i < gl.gl_pathc; i++) {
+            const char *file = gl.gl_pathv[i];
+            skeleton s;
+            motion mo;
+            assert_int_equal(bvh_read_file(file, &s, &mo, NULL), 0);
+            seg_body body;
+            seg_params par;
+            seg_params_default(&par);
+            seg_result res;
+            assert_int_equal(seg_body_guess(&body, &s, file, NULL), 0);
+            assert_int_equal(seg_clip(&s, &mo, &body, &par, SEG_WALK, &res, file, NULL), 0);
+            for (int k = 0; k < res.nsegments; k++) {
+                const seg_segment *sg = &res.segments[k];
+                if (sg->primitive != SEG_LEFT_STANCE && sg->primitive != SEG_RIGHT_STANCE) continue;
+                int right = sg->primitive == SEG_RIGHT_STANCE;
+                motion step = mo;
+                step.nframes = sg->last - sg->first + 1;
+                step.trans = motion_trans(&mo, sg->first);
+                step.rot = motion_rot(&mo, sg->first);
+                planted_slide(&s, &step, !right, &sum[right], &count[right]);
+            }
+            seg_result_free(&res);
+            motion_free(&mo);
+            skel_free(&s);
+        }
+        globfree(&gl);
+    }
+}
+
+/* A model of every Bandai-Namco forward walk (76 clips, about 490 steps per
+ * stance): steps sampled from each stance's GMM slide on their planted foot no
+ * more than that stance's captured steps (the planted-contact projection in
+ * train.c: without it sampled leftStance steps slid 4.94 cm/s here, the
+ * capture 4.76; with it 4.60, rightStance 4.61 against 4.99). */
 static void test_sampled_steps_do_not_slide_more_than_capture(void **state)
 {
     (void)state;
-    /* the capture the model was trained on, cut into the same steps */
-    double sum = 0;
-    long count = 0;
-    char rel[128];
-    for (int i = 1; i <= 3; i++) {
-        snprintf(rel, sizeof rel, BANDAI "dataset-2_walk_normal_%03d.bvh", i);
-        skeleton s;
-        motion mo;
-        assert_int_equal(bvh_read_file(test_mocap_path(rel), &s, &mo, NULL), 0);
-        seg_body body;
-        seg_params par;
-        seg_params_default(&par);
-        seg_result res;
-        assert_int_equal(seg_body_guess(&body, &s, rel, NULL), 0);
-        assert_int_equal(seg_clip(&s, &mo, &body, &par, SEG_WALK, &res, rel, NULL), 0);
-        for (int k = 0; k < res.nsegments; k++) {
-            const seg_segment *sg = &res.segments[k];
-            if (sg->primitive != SEG_LEFT_STANCE && sg->primitive != SEG_RIGHT_STANCE) continue;
-            motion step = mo;
-            step.nframes = sg->last - sg->first + 1;
-            step.trans = motion_trans(&mo, sg->first);
-            step.rot = motion_rot(&mo, sg->first);
-            planted_slide(&s, &step, sg->primitive == SEG_LEFT_STANCE, &sum, &count);
-        }
-        seg_result_free(&res);
-        motion_free(&mo);
-        skel_free(&s);
+    char root[PATH_MAX + 64], map[PATH_MAX + 64], text[PATH_MAX + 1024], files[512] = "";
+    test_manifest_paths(root, sizeof root, map, sizeof map);
+    for (size_t st = 0; st < sizeof walk_styles / sizeof walk_styles[0]; st++) {
+        char line[128];
+        snprintf(line, sizeof line, "  files " WALK_FILES "\n", walk_styles[st]);
+        strncat(files, line, sizeof files - strlen(files) - 1);
     }
-    double capture = sum / count;
+    snprintf(text, sizeof text,
+             "data_root %s\n"
+             "target " BANDAI "dataset-2_walk_normal_001.bvh\n"
+             "max_samples 1000\nmin_samples 3\ngmm_kmax 8\nseed 1\n"
+             "action walk walk\n"
+             "source walks\n  format bvh\n%s  action walk\n",
+             root, files);
+    const char *mf = test_tmp_path("walks.train"), *path = test_tmp_path("walks.model");
+    test_write_file(mf, text);
+    assert_int_equal(test_train_model(mf, path, 2, NULL), 0);
+    double csum[2] = {0, 0};
+    long ccount[2] = {0, 0};
+    capture_slide(csum, ccount);
     motion_model m;
-    assert_int_equal(model_load(model_path(), &m, NULL), 0);
+    assert_int_equal(model_load(path, &m, NULL), 0);
     model_decoder *dec = model_decoder_create(&m, NULL);
     assert_non_null(dec);
     rng r;
     rng_seed(&r, 11);
-    double ssum = 0;
-    long scount = 0;
     const char *prims[] = {"walk_leftStance", "walk_rightStance"};
     for (int k = 0; k < 2; k++) {
         int pi = model_find(&m, prims[k]);
+        assert_true(pi >= 0);
         const model_primitive *p = &m.prims[pi];
-        double x[256];
+        double x[256], ssum = 0;
+        long scount = 0;
         assert_true(model_latent_dim(p) <= 256);
-        for (int i = 0; i < 50; i++) {
+        for (int i = 0; i < 400; i++) {
             gmm_sample_typical(&p->density, &r, x, NULL);
             int n = model_decode_nframes(dec, pi, x);
             assert_true(n >= 5 && n < 200);
@@ -229,11 +266,11 @@ static void test_sampled_steps_do_not_slide_more_than_capture(void **state)
             planted_slide(&m.skel, &mo, k == 0, &ssum, &scount);
             motion_free(&mo);
         }
+        double capture = csum[k] / ccount[k], sampled = ssum / scount;
+        print_message("%s planted-foot slide: capture %.2f cm/s (%ld frames), sampled steps %.2f cm/s (%ld frames)\n",
+                      prims[k], capture, ccount[k], sampled, scount);
+        if (!(sampled <= capture)) fail_msg("%s: sampled steps slide %.2f cm/s, the capture %.2f", prims[k], sampled, capture);
     }
-    double sampled = ssum / scount;
-    print_message("planted-foot slide: capture %.2f cm/s (%ld frames), sampled steps %.2f cm/s (%ld frames)\n",
-                  capture, count, sampled, scount);
-    assert_true(sampled <= capture);
     model_decoder_destroy(dec);
     model_free(&m);
 }

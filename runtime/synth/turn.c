@@ -1,0 +1,201 @@
+/* turn.c — procedural turn in place: stepping feet by IK, the body turning
+ * about the hips' vertical axis (see turn.h for the timing). */
+#include "runtime/synth/turn.h"
+
+#include <math.h>
+#include <string.h>
+
+#define TURN_SWING_FRACTION 0.45 /* of a step, per foot */
+#define TURN_LEAD_S 0.1          /* the shoulders finish turning this much before the hips */
+#define TURN_MAX_FRAMES 1000000
+
+void turn_options_default(turn_options *o)
+{
+    o->max_step_deg = 45;
+    o->step_s = 0.5;
+    o->lift_cm = 5;
+}
+
+/* Frames of the turn and its step count, or -1 with *why set. */
+static int turn_plan(double angle, double fps, const turn_options *o, int *nsteps, const char **why)
+{
+    if (!isfinite(angle)) {
+        *why = "turn angle is not finite";
+        return -1;
+    }
+    if (!isfinite(fps) || fps <= 0) {
+        *why = "fps must be positive";
+        return -1;
+    }
+    if (!(isfinite(o->max_step_deg) && o->max_step_deg > 0 && o->max_step_deg <= 90 && isfinite(o->step_s) &&
+          o->step_s > 0 && isfinite(o->lift_cm) && o->lift_cm >= 0 && o->lift_cm <= 30)) {
+        *why = "invalid options (max_step_deg in (0, 90], step_s > 0, lift_cm in [0, 30])";
+        return -1;
+    }
+    /* the small tolerance keeps 90 / 45 at 2 steps whatever the rounding of the degrees */
+    double steps = ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9);
+    if (steps < 1 && angle != 0) steps = 1;
+    double frames = steps * o->step_s * fps;
+    if (frames > TURN_MAX_FRAMES) {
+        *why = "turn too long (more than a million frames)";
+        return -1;
+    }
+    *nsteps = (int)steps;
+    int n = (int)lround(frames) + 1;
+    return n < 2 ? 2 : n;
+}
+
+int turn_nframes(double angle_rad, double fps, const turn_options *o)
+{
+    turn_options defaults;
+    if (!o) {
+        turn_options_default(&defaults);
+        o = &defaults;
+    }
+    int nsteps;
+    const char *why;
+    return turn_plan(angle_rad, fps, o, &nsteps, &why);
+}
+
+/* Body yaw in units of one step's angle at time u (in steps, 0..nsteps): on
+ * each step the quintic Hermite from k to k+1 with zero acceleration at both
+ * ends and speed 1 except 0 at the start and end of the whole turn. */
+static double turn_body_yaw(double u, int nsteps)
+{
+    if (nsteps == 0 || u <= 0) return 0;
+    if (u >= nsteps) return nsteps;
+    int k = (int)floor(u);
+    double t = u - k, t3 = t * t * t, t4 = t3 * t, t5 = t4 * t;
+    double v0 = k > 0 ? 1 : 0, v1 = k < nsteps - 1 ? 1 : 0;
+    double to_end = 10 * t3 - 15 * t4 + 6 * t5;        /* position basis of the end value */
+    double start_speed = t - 6 * t3 + 8 * t4 - 3 * t5; /* velocity bases */
+    double end_speed = -4 * t3 + 7 * t4 - 3 * t5;
+    return k + to_end + v0 * start_speed + v1 * end_speed;
+}
+
+typedef struct {
+    double yaw;  /* placement turned so far, in steps */
+    double lift; /* height above the placement, fraction of lift_cm */
+    int planted;
+} turn_foot_phase;
+
+/* Where a foot is at time u (in steps): the leading foot swings around a
+ * quarter of each step, the following one around three quarters. */
+static turn_foot_phase turn_foot_at(double u, int nsteps, int leading)
+{
+    turn_foot_phase f = {0, 0, 1};
+    if (nsteps == 0 || u <= 0) return f;
+    if (u >= nsteps) {
+        f.yaw = nsteps;
+        return f;
+    }
+    int k = (int)floor(u);
+    double centre = leading ? 0.25 : 0.75;
+    double s = (u - k - (centre - 0.5 * TURN_SWING_FRACTION)) / TURN_SWING_FRACTION;
+    if (s <= 0) {
+        f.yaw = k;
+    } else if (s >= 1) {
+        f.yaw = k + 1;
+    } else {
+        double rest = 1 - s;
+        f.yaw = k + ik_blend_weight(s);
+        f.lift = 64 * s * s * s * rest * rest * rest;
+        f.planted = 0;
+    }
+    return f;
+}
+
+int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double angle_rad, double fps,
+                 const turn_options *o, motion *out, unsigned char *contact_left, unsigned char *contact_right,
+                 diag_sink *d)
+{
+    turn_options defaults;
+    if (!o) {
+        turn_options_default(&defaults);
+        o = &defaults;
+    }
+    if (!rig || !rig->skel || !trans0 || !rot0 || !out)
+        return diag_error(d, NULL, 0, 0, "turn: missing rig, start pose or output motion");
+    const skeleton *s = rig->skel;
+    int nj = s->njoints, nsteps;
+    const char *why = "";
+    int nframes = turn_plan(angle_rad, fps, o, &nsteps, &why);
+    if (nframes < 0) return diag_error(d, NULL, 0, 0, "turn: %s", why);
+    if (nj < 1 || nj > SKEL_MAX_JOINTS) return diag_error(d, NULL, 0, 0, "turn: skeleton has %d joints", nj);
+    if (out->njoints != nj || out->nframes != nframes || !out->trans || !out->rot)
+        return diag_error(d, NULL, 0, 0, "turn: output motion has %d frames of %d joints, the turn needs %d of %d",
+                          out->nframes, out->njoints, nframes, nj);
+    for (int j = 0; j < nj; j++) {
+        quat q = rot0[j];
+        if (!vec3_isfinite(trans0[j]) || !(isfinite(q.w) && isfinite(q.x) && isfinite(q.y) && isfinite(q.z)))
+            return diag_error(d, NULL, 0, 0, "turn: start pose of joint '%s' is not finite", s->joints[j].name);
+    }
+    int hips = skel_find(s, "Hips");
+    if (hips < 0) return diag_error(d, NULL, 0, 0, "turn: skeleton has no joint 'Hips'");
+    static const char *const leg_names[2][3] = {{"UpperLeg_L", "LowerLeg_L", "Foot_L"},
+                                                {"UpperLeg_R", "LowerLeg_R", "Foot_R"}};
+    ik_chain legs[2];
+    int feet[2];
+    for (int side = 0; side < 2; side++) {
+        if (ik_chain_named(rig, leg_names[side], 3, &legs[side], d) != 0) return -1;
+        feet[side] = skel_find(s, leg_names[side][2]);
+    }
+    /* the upper body's lead is shared by the spine joints the skeleton has */
+    int spine[2] = {skel_find(s, "Spine"), skel_find(s, "Chest")}, nspine = (spine[0] >= 0) + (spine[1] >= 0);
+
+    vec3 g0[SKEL_MAX_JOINTS];
+    quat r0[SKEL_MAX_JOINTS], grot[SKEL_MAX_JOINTS];
+    fk_pose(s, trans0, rot0, g0, r0);
+    const vec3 up = vec3_make(0, 1, 0), pivot = g0[hips]; /* rotations about Y through pivot: its height is moot */
+    double delta = nsteps ? angle_rad / nsteps : 0;
+    /* the upper body runs the hips' yaw profile compressed so that it ends
+     * TURN_LEAD_S earlier (unless that is most of the turn) */
+    double lead_u = TURN_LEAD_S * nsteps * fps / (nframes - 1), upper_speed = 1;
+    if (nsteps > 0 && lead_u < 0.5 * nsteps) upper_speed = nsteps / (nsteps - lead_u);
+    int leading_side = angle_rad >= 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
+    unsigned char *contact[2] = {contact_left, contact_right};
+    ik_options ik_opt;
+    ik_options_default(&ik_opt);
+
+    for (int f = 0; f < nframes; f++) {
+        vec3 *trans = motion_trans(out, f);
+        quat *rot = motion_rot(out, f);
+        memcpy(trans, trans0, sizeof(vec3) * nj);
+        memcpy(rot, rot0, sizeof(quat) * nj);
+        double u = nsteps * (double)f / (nframes - 1), yaw_steps = turn_body_yaw(u, nsteps);
+        quat body = quat_from_axis_angle(up, delta * yaw_steps);
+        trans[0] = vec3_add(pivot, quat_rotate(body, vec3_sub(trans0[0], pivot)));
+        rot[0] = quat_normalize(quat_mul(body, rot0[0]));
+        if (nspine > 0) {
+            double lead = delta * (turn_body_yaw(u * upper_speed, nsteps) - yaw_steps) / nspine;
+            fk_pose(s, trans, rot, NULL, grot);
+            for (int i = 0; i < 2; i++) {
+                int j = spine[i], p = j >= 0 ? s->joints[j].parent : -1;
+                if (p < 0) continue;
+                /* a yaw about the global vertical, expressed in the parent's frame
+                 * (its unedited global rotation, so the shares add up) */
+                quat twist = quat_mul(quat_conj(grot[p]), quat_mul(quat_from_axis_angle(up, lead), grot[p]));
+                rot[j] = quat_normalize(quat_mul(twist, rot[j]));
+            }
+        }
+        for (int side = 0; side < 2; side++) {
+            turn_foot_phase ph = turn_foot_at(u, nsteps, side == leading_side);
+            quat placed = quat_from_axis_angle(up, delta * ph.yaw);
+            vec3 position = vec3_add(pivot, quat_rotate(placed, vec3_sub(g0[feet[side]], pivot)));
+            position.y += o->lift_cm * ph.lift;
+            ik_target target = {.joint = feet[side],
+                                .has_position = 1,
+                                .position = position,
+                                .has_orientation = 1,
+                                .orientation = quat_mul(placed, r0[feet[side]])};
+            if (ik_solve_pose(rig, &legs[side], &target, 1, &ik_opt, trans, rot, NULL, d) != 0) return -1;
+            if (contact[side]) contact[side][f] = (unsigned char)ph.planted;
+        }
+        if (f > 0) {
+            const quat *prev = motion_rot(out, f - 1);
+            for (int j = 0; j < nj; j++) rot[j] = quat_hemisphere(rot[j], prev[j]);
+        }
+    }
+    out->fps = fps;
+    return 0;
+}
