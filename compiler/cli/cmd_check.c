@@ -125,6 +125,18 @@ static int emit_ir(job *j)
     return rc;
 }
 
+/* A note on each instruction whose motion was partly composed (what the
+ * capture lacked), saying what was captured and what was built. */
+static void note_compositions(const sidecar *sc, diag_sink *d)
+{
+    for (size_t i = 0; i < sc->nactions; i++) {
+        const sidecar_action *a = &sc->actions[i];
+        if (a->composition)
+            diag_add(d, DIAG_NOTE, a->source_file, a->source_line, a->source_col, "%s: %s", ir_action_name(a->kind),
+                     a->composition);
+    }
+}
+
 /* The motion and, beside it, its sidecar (OUT.bvh -> OUT.json). */
 static int emit_bvh(job *j)
 {
@@ -137,6 +149,7 @@ static int emit_bvh(job *j)
         sidecar sc;
         rc = synth_plan(&j->env->model, j->env->model_path, &ir, &j->env->synth, &mo, &sc, NULL, j->d);
         if (rc == 0) {
+            note_compositions(&sc, j->d);
             rc = cli_write_motion(j->out_path, side, &j->env->model.skel, &mo, &sc, j->d);
             motion_free(&mo);
             sidecar_free(&sc);

@@ -839,9 +839,9 @@ int compose_hold_layer(synth_ctx *c, action_run *ar)
             if (prev && prev->kind == TRACK_BODY && prev->last == first) seg.first = first + 1;
             if (add_seg(c, t, seg)) return -1;
         }
-        if (add_composition(c, ar, both ? "arms: composed over the captured steps, both hands keep the object in front "
+        if (add_composition(c, ar, both ? "arms: composed over the steps, both hands keep the object in front "
                                           "of the body (IK)"
-                                        : "arms: composed over the captured steps, the holding hand keeps its place "
+                                        : "arms: composed over the steps, the holding hand keeps its place "
                                           "relative to the body (IK)"))
             return -1;
     }
@@ -868,20 +868,27 @@ int compose_hold_layer(synth_ctx *c, action_run *ar)
 /* ================================================================ after all actions */
 
 /* Forearm strokes: per turn the forearm turns out by the amplitude and back
- * (a smooth cosine stroke), within its twist range. */
+ * (a smooth cosine stroke) about its own bone, so the wrist stays where the
+ * IK put it, within the joint's twist range. */
 static void apply_twists(synth_ctx *c)
 {
+    const skeleton *sk = &c->m->skel;
     for (int i = 0; i < c->ntwists; i++) {
         const synth_twist *tw = &c->twists[i];
         const ik_joint *ij = &c->rig.joints[tw->joint];
+        int child = -1;
+        for (int j = tw->joint + 1; j < sk->njoints && child < 0; j++)
+            if (sk->joints[j].parent == tw->joint) child = j;
+        if (child < 0 || vec3_len(sk->joints[child].offset) < 1e-9) continue;
+        vec3 bone = vec3_norm(sk->joints[child].offset);
         int n = tw->last - tw->first;
         for (int f = tw->first; f <= tw->last && f < c->out.n; f++) {
             double u = (double)(f - tw->first) / n * tw->turns;
             double stroke = 0.5 * (1 - cos(2 * GEOM_PI * u)) * tw->amplitude;
             quat *q = &out_rot(c, f)[tw->joint];
-            vec3 co = ik_joint_coords(&c->rig, tw->joint, *q);
-            co.x = fmin(ij->hi[0], fmax(ij->lo[0], co.x + stroke));
-            *q = quat_hemisphere(ik_joint_rotation(&c->rig, tw->joint, co), *q);
+            double c0 = ik_joint_coords(&c->rig, tw->joint, *q).x;
+            stroke = fmin(ij->hi[0] - c0, fmax(ij->lo[0] - c0, stroke));
+            *q = quat_normalize(quat_mul(*q, quat_from_axis_angle(bone, stroke)));
         }
     }
 }

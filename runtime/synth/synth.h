@@ -24,26 +24,35 @@
  *     optimised together (chained positions and facings, analytic Jacobian,
  *     naturalness per step; the seams inside the window are left to the
  *     blending) with the path's end point and end facing.
- *   - Keyframe actions (pick, place): the reach/retrieve primitives are placed
- *     where the worker stands; the primitive carrying a keyframe's label is
- *     optimised so that the joint meets the target at that label (the label's
- *     canonical time, so the warp does not matter); after the last action and
- *     the foot locking, IK editing (ik.h, with joint limits) removes what the
- *     model could not reach, blended in and out smoothly.  Attach/detach
- *     events get the frames of their labels.  A keyframe's time_s pulls the
- *     label's frame there through the temporal latent (residual in frames over
- *     SYNTH_SIGMA_TIME_FRAMES; the primitives before it in the action keep
- *     theirs).  Keyframe direction and approach are not enforced yet (a
- *     warning says so); targets still missed by more than SYNTH_KEY_WARN_CM
- *     after IK are warnings too.
+ *   - Hand tasks (pick, place, insert, screw): a captured reach, a composed
+ *     middle phase (grasp, push along the approach, screw turns) and a
+ *     captured retrieve, from the model action whose reach serves the hand
+ *     best — as captured, mirrored for the other hand (mirror.h) or made
+ *     symmetric for both hands; candidates nearest by reach envelope are
+ *     optimised and the one whose contact comes nearest the target wins.  The
+ *     reach's contact label is optimised onto the hand's first target (a
+ *     keyframe's time_s pulls it there through the temporal latent: residual
+ *     in frames over SYNTH_SIGMA_TIME_FRAMES); the retrieve is optimised to
+ *     bring the hips back to where the worker stood.  After the last action
+ *     and the foot locking the hands follow IK tracks (track.h; joint limits;
+ *     approach, targets at start_contact/contact/end_contact, smootherstep
+ *     windows to and from the captured motion; a keyframe direction is an aim
+ *     of the hand's bone).  Targets still missed by more than
+ *     SYNTH_KEY_WARN_CM are warnings.  Attach/detach events get the frames of
+ *     their labels.  compose.c documents the phases and the timing table.
+ *   - transfer and look_at are composed over a held pose (both hands meet;
+ *     neck and head aim, turning back over what follows); turn is stepping
+ *     in place (turn.h); carry is the walk with the holding hands kept where
+ *     the body held them, an object in both hands in front of the body
+ *     during every action until it is placed.
  *   - sidestep: the same path following with the model's walk_sidestepLeft /
- *     walk_sidestepRight steps toward a point params.distance_cm to that side,
- *     the facing held on every step.
+ *     walk_sidestepRight steps toward a point params.distance_cm to that side
+ *     (or the hips path's end), the facing held on every step.
  *   - wait holds the last pose (a composed primitive "hold").
- *   Other actions (insert, screw, transfer, look_at, turn) and
- *   actions whose primitives the model lacks are refused by synth_check with
- *   "the model has no primitive for ACTION"; composing them is per action in
- *   synth.c's dispatch table.
+ *   Actions whose primitives the model lacks (walks, sidesteps, any reach)
+ *   are refused by synth_check with "the model has no primitive for ACTION".
+ *   The sidecar says per action what was captured and what composed
+ *   ("composition"; primitives' origin and variant).
  *
  * Latent optimisation per primitive (equation (2)).  Residuals, all in cm or
  * cm-equivalents so one unit means the same everywhere:

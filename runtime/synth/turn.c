@@ -1,5 +1,6 @@
-/* turn.c — procedural turn in place: stepping feet by IK, the body turning
- * about the hips' vertical axis (see turn.h for the timing). */
+/* turn.c — procedural turn and short move on the spot: stepping feet by IK,
+ * the body turning about the hips' vertical axis while it shifts (see turn.h
+ * for the timing). */
 #include "runtime/synth/turn.h"
 
 #include <math.h>
@@ -8,19 +9,27 @@
 #define TURN_SWING_FRACTION 0.45 /* of a step, per foot */
 #define TURN_LEAD_S 0.1          /* the shoulders finish turning this much before the hips */
 #define TURN_MAX_FRAMES 1000000
+#define TURN_SIDE_MIN_CM 2 /* sideways share of a move from which the foot on that side leads */
+#define TURN_DROP_EASE_CM 0.5 /* the hips' drop eases in over this much needed drop */
 
 void turn_options_default(turn_options *o)
 {
     o->max_step_deg = 45;
     o->step_s = 0.5;
     o->lift_cm = 5;
+    o->max_step_cm = 25;
 }
 
-/* Frames of the turn and its step count, or -1 with *why set. */
-static int turn_plan(double angle, double fps, const turn_options *o, int *nsteps, const char **why)
+/* Frames of the motion and its step count, or -1 with *why set. */
+static int turn_plan(double angle, double dx, double dz, double fps, const turn_options *o, int *nsteps,
+                     const char **why)
 {
     if (!isfinite(angle)) {
         *why = "turn angle is not finite";
+        return -1;
+    }
+    if (!isfinite(dx) || !isfinite(dz)) {
+        *why = "move distance is not finite";
         return -1;
     }
     if (!isfinite(fps) || fps <= 0) {
@@ -28,16 +37,18 @@ static int turn_plan(double angle, double fps, const turn_options *o, int *nstep
         return -1;
     }
     if (!(isfinite(o->max_step_deg) && o->max_step_deg > 0 && o->max_step_deg <= 90 && isfinite(o->step_s) &&
-          o->step_s > 0 && isfinite(o->lift_cm) && o->lift_cm >= 0 && o->lift_cm <= 30)) {
-        *why = "invalid options (max_step_deg in (0, 90], step_s > 0, lift_cm in [0, 30])";
+          o->step_s > 0 && isfinite(o->lift_cm) && o->lift_cm >= 0 && o->lift_cm <= 30 &&
+          isfinite(o->max_step_cm) && o->max_step_cm > 0 && o->max_step_cm <= 50)) {
+        *why = "invalid options (max_step_deg in (0, 90], step_s > 0, lift_cm in [0, 30], max_step_cm in (0, 50])";
         return -1;
     }
     /* the small tolerance keeps 90 / 45 at 2 steps whatever the rounding of the degrees */
-    double steps = ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9);
-    if (steps < 1 && angle != 0) steps = 1;
+    double distance = hypot(dx, dz);
+    double steps = fmax(ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9), ceil(distance / o->max_step_cm - 1e-9));
+    if (steps < 1 && (angle != 0 || distance != 0)) steps = 1;
     double frames = steps * o->step_s * fps;
     if (frames > TURN_MAX_FRAMES) {
-        *why = "turn too long (more than a million frames)";
+        *why = "turn or move too long (more than a million frames)";
         return -1;
     }
     *nsteps = (int)steps;
@@ -45,16 +56,24 @@ static int turn_plan(double angle, double fps, const turn_options *o, int *nstep
     return n < 2 ? 2 : n;
 }
 
-int turn_nframes(double angle_rad, double fps, const turn_options *o)
+static const turn_options *turn_options_or_default(const turn_options *o, turn_options *defaults)
+{
+    if (o) return o;
+    turn_options_default(defaults);
+    return defaults;
+}
+
+int turn_move_nframes(double angle_rad, double dx, double dz, double fps, const turn_options *o)
 {
     turn_options defaults;
-    if (!o) {
-        turn_options_default(&defaults);
-        o = &defaults;
-    }
     int nsteps;
     const char *why;
-    return turn_plan(angle_rad, fps, o, &nsteps, &why);
+    return turn_plan(angle_rad, dx, dz, fps, turn_options_or_default(o, &defaults), &nsteps, &why);
+}
+
+int turn_nframes(double angle_rad, double fps, const turn_options *o)
+{
+    return turn_move_nframes(angle_rad, 0, 0, fps, o);
 }
 
 /* Body yaw in units of one step's angle at time u (in steps, 0..nsteps): on
@@ -74,7 +93,7 @@ static double turn_body_yaw(double u, int nsteps)
 }
 
 typedef struct {
-    double yaw;  /* placement turned so far, in steps */
+    double yaw;  /* placement turned and shifted so far, in steps */
     double lift; /* height above the placement, fraction of lift_cm */
     int planted;
 } turn_foot_phase;
@@ -105,21 +124,64 @@ static turn_foot_phase turn_foot_at(double u, int nsteps, int leading)
     return f;
 }
 
-int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double angle_rad, double fps,
-                 const turn_options *o, motion *out, unsigned char *contact_left, unsigned char *contact_right,
-                 diag_sink *d)
+/* The floor motion after p steps: a turn by p * step_yaw about the vertical
+ * through pivot, then a shift by p * step_shift (horizontal).  Step k + 1's
+ * is step k's followed by one step's turn about the hips' axis where step k
+ * left it, and one step's shift. */
+typedef struct {
+    vec3 pivot, step_shift;
+    double step_yaw;
+} turn_path;
+
+static quat turn_path_rotation(const turn_path *tp, double p)
+{
+    return quat_from_axis_angle(vec3_make(0, 1, 0), tp->step_yaw * p);
+}
+
+static vec3 turn_path_point(const turn_path *tp, double p, vec3 x)
+{
+    vec3 turned = quat_rotate(turn_path_rotation(tp, p), vec3_sub(x, tp->pivot));
+    return vec3_add(vec3_add(tp->pivot, vec3_scale(tp->step_shift, p)), turned);
+}
+
+/* A C2 ramp of the drop a leg needs, r cm: 0 up to r = 0 (so the start and
+ * end poses stay exact), r - TURN_DROP_EASE_CM / 2 from TURN_DROP_EASE_CM on,
+ * a quartic in between (the leg stretches by at most TURN_DROP_EASE_CM / 2
+ * past its start length). */
+static double turn_drop_ramp(double r)
+{
+    const double e = TURN_DROP_EASE_CM;
+    if (r <= 0) return 0;
+    if (r >= e) return r - 0.5 * e;
+    return r * r * r / (e * e) - r * r * r * r / (2 * e * e * e);
+}
+
+/* The foot that steps first: the one on the side of the move (in the start
+ * pose's frame) when it goes sideways by TURN_SIDE_MIN_CM or more, else the
+ * one on the side of the turn, else (straight forward or back, or nothing)
+ * the left, as for a turn by 0.  Leading with the other foot would cross the
+ * legs on a sideways move; on a turn it would close the feet first. */
+static int turn_leading_side(double angle, double dx, double dz, vec3 left_hip, vec3 right_hip)
+{
+    vec3 left = vec3_sub(left_hip, right_hip);
+    double across = hypot(left.x, left.z);
+    double sideways = across > 0 ? (dx * left.x + dz * left.z) / across : 0;
+    if (fabs(sideways) >= TURN_SIDE_MIN_CM) return sideways > 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
+    return angle >= 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
+}
+
+int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double angle_rad, double dx, double dz,
+                      double fps, const turn_options *o, motion *out, unsigned char *contact_left,
+                      unsigned char *contact_right, diag_sink *d)
 {
     turn_options defaults;
-    if (!o) {
-        turn_options_default(&defaults);
-        o = &defaults;
-    }
+    o = turn_options_or_default(o, &defaults);
     if (!rig || !rig->skel || !trans0 || !rot0 || !out)
         return diag_error(d, NULL, 0, 0, "turn: missing rig, start pose or output motion");
     const skeleton *s = rig->skel;
     int nj = s->njoints, nsteps;
     const char *why = "";
-    int nframes = turn_plan(angle_rad, fps, o, &nsteps, &why);
+    int nframes = turn_plan(angle_rad, dx, dz, fps, o, &nsteps, &why);
     if (nframes < 0) return diag_error(d, NULL, 0, 0, "turn: %s", why);
     if (nj < 1 || nj > SKEL_MAX_JOINTS) return diag_error(d, NULL, 0, 0, "turn: skeleton has %d joints", nj);
     if (out->njoints != nj || out->nframes != nframes || !out->trans || !out->rot)
@@ -135,9 +197,10 @@ int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double
     static const char *const leg_names[2][3] = {{"UpperLeg_L", "LowerLeg_L", "Foot_L"},
                                                 {"UpperLeg_R", "LowerLeg_R", "Foot_R"}};
     ik_chain legs[2];
-    int feet[2];
+    int hip_joints[2], feet[2];
     for (int side = 0; side < 2; side++) {
         if (ik_chain_named(rig, leg_names[side], 3, &legs[side], d) != 0) return -1;
+        hip_joints[side] = skel_find(s, leg_names[side][0]);
         feet[side] = skel_find(s, leg_names[side][2]);
     }
     /* the upper body's lead is shared by the spine joints the skeleton has */
@@ -146,13 +209,18 @@ int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double
     vec3 g0[SKEL_MAX_JOINTS];
     quat r0[SKEL_MAX_JOINTS], grot[SKEL_MAX_JOINTS];
     fk_pose(s, trans0, rot0, g0, r0);
-    const vec3 up = vec3_make(0, 1, 0), pivot = g0[hips]; /* rotations about Y through pivot: its height is moot */
-    double delta = nsteps ? angle_rad / nsteps : 0;
+    double leg_length[2]; /* hip to ankle in the start pose: no frame asks a leg for more */
+    for (int side = 0; side < 2; side++) leg_length[side] = vec3_dist(g0[hip_joints[side]], g0[feet[side]]);
+    const vec3 up = vec3_make(0, 1, 0);
+    /* rotations about Y through the pivot: its height is moot */
+    turn_path path = {.pivot = g0[hips],
+                      .step_shift = nsteps ? vec3_make(dx / nsteps, 0, dz / nsteps) : vec3_zero(),
+                      .step_yaw = nsteps ? angle_rad / nsteps : 0};
     /* the upper body runs the hips' yaw profile compressed so that it ends
      * TURN_LEAD_S earlier (unless that is most of the turn) */
     double lead_u = TURN_LEAD_S * nsteps * fps / (nframes - 1), upper_speed = 1;
     if (nsteps > 0 && lead_u < 0.5 * nsteps) upper_speed = nsteps / (nsteps - lead_u);
-    int leading_side = angle_rad >= 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
+    int leading_side = turn_leading_side(angle_rad, dx, dz, g0[hip_joints[IK_SIDE_LEFT]], g0[hip_joints[IK_SIDE_RIGHT]]);
     unsigned char *contact[2] = {contact_left, contact_right};
     ik_options ik_opt;
     ik_options_default(&ik_opt);
@@ -163,11 +231,10 @@ int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double
         memcpy(trans, trans0, sizeof(vec3) * nj);
         memcpy(rot, rot0, sizeof(quat) * nj);
         double u = nsteps * (double)f / (nframes - 1), yaw_steps = turn_body_yaw(u, nsteps);
-        quat body = quat_from_axis_angle(up, delta * yaw_steps);
-        trans[0] = vec3_add(pivot, quat_rotate(body, vec3_sub(trans0[0], pivot)));
-        rot[0] = quat_normalize(quat_mul(body, rot0[0]));
-        if (nspine > 0) {
-            double lead = delta * (turn_body_yaw(u * upper_speed, nsteps) - yaw_steps) / nspine;
+        trans[0] = turn_path_point(&path, yaw_steps, trans0[0]);
+        rot[0] = quat_normalize(quat_mul(turn_path_rotation(&path, yaw_steps), rot0[0]));
+        if (nspine > 0 && path.step_yaw != 0) {
+            double lead = path.step_yaw * (turn_body_yaw(u * upper_speed, nsteps) - yaw_steps) / nspine;
             fk_pose(s, trans, rot, NULL, grot);
             for (int i = 0; i < 2; i++) {
                 int j = spine[i], p = j >= 0 ? s->joints[j].parent : -1;
@@ -178,19 +245,30 @@ int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double
                 rot[j] = quat_normalize(quat_mul(twist, rot[j]));
             }
         }
+        ik_target targets[2];
+        double drop = 0;
         for (int side = 0; side < 2; side++) {
             turn_foot_phase ph = turn_foot_at(u, nsteps, side == leading_side);
-            quat placed = quat_from_axis_angle(up, delta * ph.yaw);
-            vec3 position = vec3_add(pivot, quat_rotate(placed, vec3_sub(g0[feet[side]], pivot)));
+            quat placed = turn_path_rotation(&path, ph.yaw);
+            vec3 position = turn_path_point(&path, ph.yaw, g0[feet[side]]);
             position.y += o->lift_cm * ph.lift;
-            ik_target target = {.joint = feet[side],
-                                .has_position = 1,
-                                .position = position,
-                                .has_orientation = 1,
-                                .orientation = quat_mul(placed, r0[feet[side]])};
-            if (ik_solve_pose(rig, &legs[side], &target, 1, &ik_opt, trans, rot, NULL, d) != 0) return -1;
+            targets[side] = (ik_target){.joint = feet[side],
+                                        .has_position = 1,
+                                        .position = position,
+                                        .has_orientation = 1,
+                                        .orientation = quat_mul(placed, r0[feet[side]])};
             if (contact[side]) contact[side][f] = (unsigned char)ph.planted;
+            /* the hips lower by what the feet's spread needs (both legs' shares:
+             * a smooth sum, most at double support, as in a walk) */
+            vec3 hip = turn_path_point(&path, yaw_steps, g0[hip_joints[side]]);
+            double across = hypot(position.x - hip.x, position.z - hip.z);
+            if (across >= leg_length[side])
+                return diag_error(d, NULL, 0, 0, "turn: a step of %.1f cm is too long for the legs", o->max_step_cm);
+            drop += turn_drop_ramp(hip.y - position.y - sqrt(leg_length[side] * leg_length[side] - across * across));
         }
+        trans[0].y -= drop;
+        for (int side = 0; side < 2; side++)
+            if (ik_solve_pose(rig, &legs[side], &targets[side], 1, &ik_opt, trans, rot, NULL, d) != 0) return -1;
         if (f > 0) {
             const quat *prev = motion_rot(out, f - 1);
             for (int j = 0; j < nj; j++) rot[j] = quat_hemisphere(rot[j], prev[j]);
@@ -198,4 +276,11 @@ int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double
     }
     out->fps = fps;
     return 0;
+}
+
+int turn_compose(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double angle_rad, double fps,
+                 const turn_options *o, motion *out, unsigned char *contact_left, unsigned char *contact_right,
+                 diag_sink *d)
+{
+    return turn_compose_move(rig, trans0, rot0, angle_rad, 0, 0, fps, o, out, contact_left, contact_right, d);
 }

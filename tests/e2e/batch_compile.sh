@@ -5,8 +5,7 @@
 # others and is reported at its line; the summary; byte-identical BVH and
 # sidecar whatever -j and however often; single and batch compile agree;
 # diagnostics in plan order; nothing half-written after SIGTERM.
-# The example plans use actions the model cannot synthesise yet (composed
-# actions), so the plans here use walk, pick, place and wait.
+# The small model has no sidesteps: a plan with one fails at its line.
 set -euo pipefail
 : "${MOTIONC:?}" "${MOCAP_DIR:?}" "${WORK:?}"
 source "$(dirname "${BASH_SOURCE[0]}")/../support/e2e_lib.sh"
@@ -40,7 +39,7 @@ for ex in pick-place-cell screw-station; do
 done
 
 # plans against the pick-and-place cell: three that synthesise, one the model
-# cannot (carrying: no primitive yet) and one with a semantic error
+# cannot (a sidestep: the small model has none) and one with a semantic error
 cell=$WORK/cell
 mkdir -p "$cell"
 write_cell_plans "$cell"
@@ -48,10 +47,10 @@ cat > "$cell/pallet.wi" <<'EOF'
 walk to the aisle.
 walk to the conveyor.
 EOF
-cat > "$cell/carry.wi" <<'EOF'
+cat > "$cell/step.wi" <<'EOF'
 walk to the rack via the aisle.
 pick the bolt M8 from the middle shelf.
-carry it to the aisle.
+sidestep left 30 cm.
 EOF
 cat > "$cell/moon.wi" <<'EOF'
 walk to the moon.
@@ -77,13 +76,13 @@ batch "$WORK/j2b" -j=2
 batch "$WORK/j1b"
 
 # the failures were reported at their lines and did not stop the others
-grep -q "^$cell/carry.wi:3:1: error: the model has no primitive for carry" "$WORK/j1a.err" || fail "carry not reported at line 3"
+grep -q "^$cell/step.wi:3:1: error: the model has no primitive for sidestep" "$WORK/j1a.err" || fail "sidestep not reported at line 3"
 grep -q "^$cell/moon.wi:1:9: error: unknown object or place" "$WORK/j1a.err" || fail "moon not reported"
 for name in aisle shelf pallet; do
   grep -q "^$cell/$name.wi  *ok  *[0-9][0-9]*  *[0-9.]* s  *[0-9.]* s$" "$WORK/j1a.out" || fail "summary: $name not ok"
   [ -s "$WORK/j1a/$name.bvh" ] && [ -s "$WORK/j1a/$name.json" ] || fail "$name: outputs missing"
 done
-for name in carry moon; do
+for name in step moon; do
   grep -q "^$cell/$name.wi  *failed  *-  *-  *[0-9.]* s$" "$WORK/j1a.out" || fail "summary: $name not failed"
   [ ! -e "$WORK/j1a/$name.bvh" ] && [ ! -e "$WORK/j1a/$name.json" ] || fail "$name: failed plan left output"
 done

@@ -70,6 +70,11 @@ echo "$head"'{"action": "pick", "hand": "right", "constraints": [{"type": "keyfr
 expect_refused "$WORK/joint.json" 'joint "Tail" is not in the skeleton'
 echo "$head"'{"action": "walk", "constraints": [{"type": "trajectory", "joint": "Hips", "points": []}]}]}' > "$WORK/empty.json"
 expect_refused "$WORK/empty.json" "empty trajectory"
-echo "$head"'{"action": "screw", "hand": "right", "params": {"turns": 2}, "constraints": [{"type": "keyframe", "joint": "Hand_R", "label": "contact", "position": [0, 100, 50]}]}]}' > "$WORK/screw.json"
-expect_refused "$WORK/screw.json" "the model has no primitive for screw"
+echo "$head"'{"action": "screw", "hand": "right", "params": {"turns": 2}, "constraints": [{"type": "keyframe", "joint": "Head", "label": "contact", "position": [0, 100, 50]}]}]}' > "$WORK/screw.json"
+expect_refused "$WORK/screw.json" "screw takes keyframes on the hands only, not on Head"
+# composed actions synthesise: the sidecar says what was composed
+echo "$head"'{"action": "screw", "hand": "right", "params": {"turns": 2}, "constraints": [{"type": "keyframe", "joint": "Hand_R", "label": "contact", "position": [-15, 100, 45]}]}]}' > "$WORK/screw_in.json"
+"$MOTIONC" synth "$WORK/screw_in.json" --model "$WORK/small.model" -o "$WORK/screw_ok.bvh"
+grep -q '"composition": "reach and retrieve: captured pickRight primitives; screw: composed' "$WORK/screw_ok.json" \
+  || fail "screw: no composition in the sidecar"
 echo "ok"

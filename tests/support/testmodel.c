@@ -19,7 +19,8 @@ void test_manifest_paths(char *root, size_t rootlen, char *map, size_t maplen)
     else snprintf(root, rootlen, "%s/%s", cwd, mocap);
 }
 
-int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const char *extra_sources)
+int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const char *extra_actions,
+                              const char *extra_sources)
 {
     char root[PATH_MAX + 64], map[PATH_MAX + 64];
     test_manifest_paths(root, sizeof root, map, sizeof map);
@@ -32,6 +33,7 @@ int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const ch
                      "max_samples 60\nmin_samples 3\ngmm_kmax %d\nseed %d\n"
                      "action walk walk\n"
                      "action pick reach\n"
+                     "%s"
                      "source walks\n"
                      "  format bvh\n"
                      "  files " BANDAI "dataset-2_walk_normal_00[1-3].bvh\n"
@@ -44,7 +46,7 @@ int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const ch
                      "  map %s\n"
                      "  action pick\n"
                      "%s",
-                     root, gmm_kmax, seed, map, extra);
+                     root, gmm_kmax, seed, extra_actions ? extra_actions : "", map, extra);
     if (n < 0 || (size_t)n >= sizeof text) fail_msg("manifest for %s does not fit", path);
     test_write_file(path, text);
     int line = 1;

@@ -12,8 +12,10 @@ void test_manifest_paths(char *root, size_t rootlen, char *map, size_t maplen);
 
 /* Writes the small manifest: three Bandai-Namco forward walks (action walk) and four HDM05 high right
  * grabs retargeted (action pick), at most 60 samples a primitive, with the given GMM cap and seed;
- * extra_sources (may be NULL) is appended. Returns the line number the extra part starts on. */
-int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const char *extra_sources);
+ * extra_actions (may be NULL) go after the actions, extra_sources (may be NULL) is appended.
+ * Returns the line number the extra sources start on. */
+int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const char *extra_actions,
+                              const char *extra_sources);
 
 /* Trains manifest into model_path with the given worker threads, printing the diagnostics;
  * rep (may be NULL) receives the report. Returns train_model_file's result. */

@@ -25,7 +25,7 @@ static int setup(void **state)
 {
     (void)state;
     const char *mf = test_tmp_path("synth.train");
-    test_write_small_manifest(mf, 2, 3, NULL);
+    test_write_small_manifest(mf, 2, 3, NULL, NULL);
     model_file = test_tmp_path("synth.model");
     int rc = test_train_model(mf, model_file, 2, NULL);
     diag_sink d;

@@ -26,7 +26,7 @@
  * returns the line the extra part starts on. */
 static int write_manifest(const char *path, const char *extra_sources)
 {
-    return test_write_small_manifest(path, 3, 5, extra_sources);
+    return test_write_small_manifest(path, 3, 5, NULL, extra_sources);
 }
 
 static const char *model_path(void) { return test_tmp_path("small.model"); }

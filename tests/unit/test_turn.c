@@ -1,8 +1,9 @@
-/* Procedural turn in place on a real Bandai-Namco standing pose, checked by
- * forward kinematics of the output: final facing, the hips staying over their
- * floor point, planted feet not sliding, swing clearance, smoothness (no
- * acceleration spikes), leg joint limits, the last frame being the start pose
- * turned, frame counts and errors on bad input. */
+/* Procedural turn and short move on the spot on a real Bandai-Namco standing
+ * pose, checked by forward kinematics of the output: final facing and hips'
+ * floor point, the hips staying on their floor path, planted feet not
+ * sliding, swing clearance, smoothness (no acceleration spikes), leg joint
+ * limits, the last frame being the start pose turned and shifted, the leading
+ * foot, frame counts and errors on bad input. */
 #include "tests/support/testutil.h"
 
 #include <stdio.h>
@@ -59,19 +60,39 @@ static double facing_of(const vec3 *g, int left, int right)
 typedef struct {
     int nframes, nsteps;
     double facing_err_deg;      /* hips and shoulders, largest */
-    double hips_drift_cm;       /* hips' floor point from its start, largest over frames */
+    double hips_end_cm;         /* hips' floor point on the last frame from its start + (dx, dz) */
+    double hips_drift_cm;       /* hips' floor point from the segment start..end, largest over frames */
     double slide_cm;            /* planted Foot or Toes joint from where its plant began, largest */
     double slide_deg;           /* planted foot's orientation, likewise */
     double lift_min, lift_max;  /* peak ankle lift of the swings, smallest and largest, cm */
     double accel_cm[2];         /* largest second difference of a leg / other joint's position, cm per frame^2 */
-    double yaw_accel_ratio;     /* largest frame-to-frame change of the hips' yaw speed, in units of delta / T^2 */
-    double end_speed_ratio;     /* hips' or shoulders' yaw speed on the first and last frame, / the mean speed */
-    double boundary_speed_ratio; /* hips' yaw speed between steps, slowest, / the mean speed (1 without inner steps) */
+    /* the hips' yaw and progress along (dx, dz), each where it changes: */
+    double yaw_accel_ratio;     /* largest frame-to-frame change of speed, in units of one step's share / T^2 */
+    double end_speed_ratio;     /* speed (also the shoulders' yaw) on the first and last frame, / the mean speed */
+    double boundary_speed_ratio; /* speed between steps, slowest, / the mean speed (1 without inner steps) */
     double lead_deg;            /* shoulders ahead of the hips in the turn's direction, largest */
     double final_err_cm;        /* last frame vs the start pose turned, largest joint distance */
     double ms_per_frame;
-    int lead_first;             /* the foot on the side of the turn lifts first */
+    int first_side;             /* the foot that lifts first: 0 left, 1 right */
 } turn_result;
+
+/* Speed profile of a quantity x over frames (yaw, radians, or progress, cm)
+ * that changes by total over nsteps steps: folds its largest speed change,
+ * speed at the ends and slowest speed between steps into r (see turn_result). */
+static void speed_profile(const double *x, int nframes, int nsteps, double total, int ends_only, turn_result *r)
+{
+    double step_frames = (nframes - 1.0) / nsteps, unit = fabs(total) / nsteps / (step_frames * step_frames);
+    double mean_speed = fabs(total) / (nframes - 1), prev_speed = 0;
+    for (int f = 1; f < nframes; f++) {
+        double speed = x[f] - x[f - 1];
+        if (f == 1 || f == nframes - 1) r->end_speed_ratio = fmax(r->end_speed_ratio, fabs(speed) / mean_speed);
+        if (ends_only) continue;
+        if (f > 1) r->yaw_accel_ratio = fmax(r->yaw_accel_ratio, fabs(speed - prev_speed) / unit);
+        int boundary = (int)lround(step_frames * lround(f / step_frames));
+        if (f == boundary && f < nframes - 1) r->boundary_speed_ratio = fmin(r->boundary_speed_ratio, fabs(speed) / mean_speed);
+        prev_speed = speed;
+    }
+}
 
 /* Every leg coordinate inside its range (or not beyond the start pose's where that is outside). */
 static void assert_legs_within_limits(const fixture *fx, const quat *start, const quat *pose)
@@ -106,22 +127,27 @@ static void max_accel(const skeleton *s, const vec3 *g, int nframes, double out[
     }
 }
 
-/* Composes a turn from (trans0, rot0) and measures it. */
-static turn_result run_turn(fixture *fx, const vec3 *trans0, const quat *rot0, double angle_deg, const turn_options *o)
+/* Composes a turn by angle_deg with a move by (dx, dz) from (trans0, rot0)
+ * and measures it; turn_compose itself when dx = dz = 0. */
+static turn_result run_move(fixture *fx, const vec3 *trans0, const quat *rot0, double angle_deg, double dx, double dz,
+                            const turn_options *o)
 {
     turn_result r;
     memset(&r, 0, sizeof r);
-    const double fps = 30, angle = angle_deg * GEOM_DEG;
+    const double fps = 30, angle = angle_deg * GEOM_DEG, distance = hypot(dx, dz);
+    const int moves = distance > 0;
     int nj = fx->s.njoints;
-    r.nframes = turn_nframes(angle, fps, o);
-    r.nsteps = (int)ceil(fabs(angle_deg) / o->max_step_deg - 1e-9);
+    r.nframes = turn_move_nframes(angle, dx, dz, fps, o);
+    r.nsteps = (int)fmax(ceil(fabs(angle_deg) / o->max_step_deg - 1e-9), ceil(distance / o->max_step_cm - 1e-9));
     assert_int_equal(r.nframes, (int)lround(r.nsteps * o->step_s * fps) + 1);
+    if (!moves) assert_int_equal(turn_nframes(angle, fps, o), r.nframes);
     motion out;
     assert_int_equal(motion_init(&out, r.nframes, nj, 1), 0);
     unsigned char *contact[2] = {malloc((size_t)r.nframes), malloc((size_t)r.nframes)};
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
-    int rc = turn_compose(&fx->rig, trans0, rot0, angle, fps, o, &out, contact[0], contact[1], &fx->d);
+    int rc = moves ? turn_compose_move(&fx->rig, trans0, rot0, angle, dx, dz, fps, o, &out, contact[0], contact[1], &fx->d)
+                   : turn_compose(&fx->rig, trans0, rot0, angle, fps, o, &out, contact[0], contact[1], &fx->d);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     if (rc != 0) {
         diag_print(&fx->d, stderr);
@@ -146,15 +172,20 @@ static turn_result run_turn(fixture *fx, const vec3 *trans0, const quat *rot0, d
 
     r.facing_err_deg = fmax(fabs(wrap_angle(facing_of(gl, ul, ur) - facing_of(g0, ul, ur) - angle)),
                             fabs(wrap_angle(facing_of(gl, al, ar) - facing_of(g0, al, ar) - angle))) / GEOM_DEG;
-    vec3 pivot = g0[hips];
+    vec3 pivot = g0[hips], shift = vec3_make(dx, 0, dz);
     quat turned = quat_from_axis_angle(vec3_make(0, 1, 0), angle);
     for (int j = 0; j < nj; j++) {
-        vec3 want = vec3_add(pivot, quat_rotate(turned, vec3_sub(g0[j], pivot)));
+        vec3 want = vec3_add(vec3_add(pivot, shift), quat_rotate(turned, vec3_sub(g0[j], pivot)));
         r.final_err_cm = fmax(r.final_err_cm, vec3_dist(gl[j], want));
     }
+    r.hips_end_cm = hypot(gl[hips].x - pivot.x - dx, gl[hips].z - pivot.z - dz);
+    double *progress = malloc(sizeof(double) * r.nframes); /* hips' floor point along (dx, dz), cm */
     for (int f = 0; f < r.nframes; f++) {
-        vec3 h = g[(size_t)f * nj + hips];
-        r.hips_drift_cm = fmax(r.hips_drift_cm, hypot(h.x - pivot.x, h.z - pivot.z));
+        vec3 h = vec3_sub(g[(size_t)f * nj + hips], pivot);
+        h.y = 0;
+        double along = moves ? vec3_dot(h, shift) / distance : 0, t = moves ? fmin(fmax(along / distance, 0), 1) : 0;
+        r.hips_drift_cm = fmax(r.hips_drift_cm, vec3_dist(h, vec3_scale(shift, t)));
+        progress[f] = along;
         assert_legs_within_limits(fx, rot0, motion_rot(&out, f));
     }
 
@@ -189,47 +220,41 @@ static turn_result run_turn(fixture *fx, const vec3 *trans0, const quat *rot0, d
         assert_int_equal(contact[side][r.nframes - 1], 1);
         assert_int_equal(swings[side], r.nsteps); /* one swing per step and foot */
     }
-    int lead = angle > 0 ? 0 : 1;
-    r.lead_first = first_lift[lead] >= 0 && first_lift[lead] < first_lift[1 - lead];
+    r.first_side = first_lift[0] >= 0 && first_lift[0] < first_lift[1] ? 0 : 1;
 
-    /* The body's yaw eases in and out and its speed does not jump: with
-     * delta the step angle and T the step, a smootherstep (one step) peaks at
-     * 5.77 delta / T^2, the eased first and last steps of longer turns at
-     * 3.9 delta / T^2, while a speed jump from rest to one step per step within
-     * a frame would be delta / (T dt) = 15 delta / T^2 at 30 fps. */
-    double step_frames = (r.nframes - 1.0) / r.nsteps, unit = fabs(angle) / r.nsteps / (step_frames * step_frames);
-    double mean_speed = fabs(angle) / (r.nframes - 1);
-    const int line[2][2] = {{ul, ur}, {al, ar}};
+    /* The body's yaw and shift ease in and out and their speed does not jump:
+     * with delta a step's share and T the step, a smootherstep (one step)
+     * peaks at 5.77 delta / T^2, the eased first and last steps of longer
+     * motions at 3.9 delta / T^2, while a speed jump from rest to one step
+     * per step within a frame would be delta / (T dt) = 15 delta / T^2 at 30 fps. */
     r.boundary_speed_ratio = 1;
-    for (int k = 0; k < 2; k++) {
-        double prev_speed = 0, yaw_prev = facing_of(g0, line[k][0], line[k][1]);
-        for (int f = 1; f < r.nframes; f++) {
-            double yaw = facing_of(g + (size_t)f * nj, line[k][0], line[k][1]);
-            double speed = wrap_angle(yaw - yaw_prev);
-            if (k == 0 && f > 1) r.yaw_accel_ratio = fmax(r.yaw_accel_ratio, fabs(speed - prev_speed) / unit);
-            int boundary = (int)lround(step_frames * lround(f / step_frames));
-            if (k == 0 && f == boundary && f < r.nframes - 1)
-                r.boundary_speed_ratio = fmin(r.boundary_speed_ratio, fabs(speed) / mean_speed);
-            if (f == 1 || f == r.nframes - 1) r.end_speed_ratio = fmax(r.end_speed_ratio, fabs(speed) / mean_speed);
-            prev_speed = speed;
-            yaw_prev = yaw;
+    if (moves) speed_profile(progress, r.nframes, r.nsteps, distance, 0, &r);
+    if (angle != 0) {
+        const int line[2][2] = {{ul, ur}, {al, ar}};
+        for (int k = 0; k < 2; k++) { /* unwrapped yaw of the hips' (k = 0) and the shoulders' line */
+            progress[0] = 0;
+            for (int f = 1; f < r.nframes; f++)
+                progress[f] = progress[f - 1] + wrap_angle(facing_of(g + (size_t)f * nj, line[k][0], line[k][1]) -
+                                                           facing_of(g + (size_t)(f - 1) * nj, line[k][0], line[k][1]));
+            speed_profile(progress, r.nframes, r.nsteps, angle, k, &r);
         }
     }
+    free(progress);
 
     double twist0 = facing_of(g0, al, ar) - facing_of(g0, ul, ur);
     for (int f = 0; f < r.nframes; f++) {
         const vec3 *gf = g + (size_t)f * nj;
         double lead_rad = wrap_angle(facing_of(gf, al, ar) - facing_of(gf, ul, ur) - twist0);
-        r.lead_deg = fmax(r.lead_deg, (angle > 0 ? lead_rad : -lead_rad) / GEOM_DEG);
+        r.lead_deg = fmax(r.lead_deg, (angle > 0 ? lead_rad : angle < 0 ? -lead_rad : fabs(lead_rad)) / GEOM_DEG);
     }
 
     /* Smoothness: no joint accelerates harder than anywhere in a captured
      * normal walk (legs and upper body separately), which a pop — an IK flip,
      * a speed jump between steps — would exceed by far. */
     max_accel(&fx->s, g, r.nframes, r.accel_cm);
-    printf("turn %+6.1f deg: %d frames %d steps, facing err %.3f deg, hips drift %.3f cm, slide %.4f cm %.4f deg, "
+    printf("turn %+6.1f deg move (%+.0f, %+.0f) cm: %d frames %d steps, %s foot first, facing err %.3f deg, hips end %.3f cm, drift %.3f cm, slide %.4f cm %.4f deg, "
            "lift %.2f..%.2f cm, yaw accel %.2f delta/T^2, speed at ends %.3f between steps %.2f of mean, accel legs %.3f rest %.3f cm/frame^2, shoulder lead %.2f deg, final %.4f cm, %.2f ms/frame\n",
-           angle_deg, r.nframes, r.nsteps, r.facing_err_deg, r.hips_drift_cm, r.slide_cm, r.slide_deg, r.lift_min,
+           angle_deg, dx, dz, r.nframes, r.nsteps, r.first_side ? "right" : "left", r.facing_err_deg, r.hips_end_cm, r.hips_drift_cm, r.slide_cm, r.slide_deg, r.lift_min,
            r.lift_max, r.yaw_accel_ratio, r.end_speed_ratio, r.boundary_speed_ratio, r.accel_cm[0], r.accel_cm[1], r.lead_deg, r.final_err_cm, r.ms_per_frame);
     free(contact[0]);
     free(contact[1]);
@@ -258,7 +283,10 @@ static void walk_accel(double out[2])
     diag_sink_free(&d);
 }
 
-static void check_turn(double angle_deg, int synthetic_start)
+/* A turn by angle_deg with a move by forward_cm and left_cm in the start
+ * pose's frame, from the captured stance or (synthetic_start) the same stance
+ * elsewhere; lead_side is the foot expected to step first (0 left, 1 right). */
+static void check_move(double angle_deg, double forward_cm, double left_cm, int synthetic_start, int lead_side)
 {
     fixture fx;
     load(&fx);
@@ -274,36 +302,49 @@ static void check_turn(double angle_deg, int synthetic_start)
     }
     turn_options o;
     turn_options_default(&o);
-    turn_result r = run_turn(&fx, trans, rot, angle_deg, &o);
+    vec3 gs[SKEL_MAX_JOINTS];
+    fk_pose(&fx.s, trans, rot, gs, NULL);
+    double facing = facing_of(gs, joint(&fx, "UpperLeg_L"), joint(&fx, "UpperLeg_R"));
+    double dx = forward_cm * sin(facing) + left_cm * cos(facing), dz = forward_cm * cos(facing) - left_cm * sin(facing);
+    turn_result r = run_move(&fx, trans, rot, angle_deg, dx, dz, &o);
     if (r.facing_err_deg > 1.0) fail_msg("facing off by %.3f deg", r.facing_err_deg);
-    if (r.hips_drift_cm > 3.0) fail_msg("hips drift %.3f cm", r.hips_drift_cm);
+    if (r.hips_end_cm > 1.0) fail_msg("hips' floor point ends %.3f cm from start + (dx, dz)", r.hips_end_cm);
+    if (r.hips_drift_cm > 3.0) fail_msg("hips drift %.3f cm off their floor path", r.hips_drift_cm);
     if (r.slide_cm > 0.3) fail_msg("planted foot slides %.4f cm", r.slide_cm);
     if (r.slide_deg > 0.5) fail_msg("planted foot turns %.4f deg", r.slide_deg);
     if (r.lift_min < 0.5 * o.lift_cm || r.lift_max > 1.5 * o.lift_cm)
         fail_msg("swing lift %.2f..%.2f cm, wanted within [%.1f, %.1f]", r.lift_min, r.lift_max, 0.5 * o.lift_cm,
                  1.5 * o.lift_cm);
-    if (r.yaw_accel_ratio > 7) fail_msg("hips' yaw speed jumps by %.2f delta / T^2", r.yaw_accel_ratio);
-    if (r.end_speed_ratio > 0.1) fail_msg("turn does not start or end at rest: %.3f of the mean yaw speed", r.end_speed_ratio);
-    if (!(r.lead_deg > 1 && r.lead_deg < 15)) fail_msg("shoulders lead the hips by %.2f deg, wanted a little", r.lead_deg);
-    if (r.boundary_speed_ratio < 0.5) fail_msg("body stops between steps (%.3f of the mean yaw speed)", r.boundary_speed_ratio);
+    if (r.yaw_accel_ratio > 7) fail_msg("hips' yaw or shift speed jumps by %.2f delta / T^2", r.yaw_accel_ratio);
+    if (r.end_speed_ratio > 0.1) fail_msg("motion does not start or end at rest: %.3f of the mean speed", r.end_speed_ratio);
+    if (angle_deg != 0 && !(r.lead_deg > 1 && r.lead_deg < 15))
+        fail_msg("shoulders lead the hips by %.2f deg, wanted a little", r.lead_deg);
+    if (angle_deg == 0 && fabs(r.lead_deg) > 0.01) fail_msg("shoulders twist by %.2f deg without a turn", r.lead_deg);
+    if (r.boundary_speed_ratio < 0.5) fail_msg("body stops between steps (%.3f of the mean speed)", r.boundary_speed_ratio);
     double walk[2];
     walk_accel(walk);
     for (int i = 0; i < 2; i++)
         if (r.accel_cm[i] > walk[i])
             fail_msg("%s accelerate %.3f cm/frame^2, more than in a captured walk (%.3f)", i ? "upper body joints" : "legs",
                      r.accel_cm[i], walk[i]);
-    if (r.final_err_cm > 0.5) fail_msg("last frame %.4f cm from the start pose turned", r.final_err_cm);
-    assert_true(r.lead_first);
+    if (r.final_err_cm > 0.5) fail_msg("last frame %.4f cm from the start pose turned and shifted", r.final_err_cm);
+    if (r.first_side != lead_side) fail_msg("the %s foot steps first", r.first_side ? "right" : "left");
     free(trans);
     free(rot);
     unload(&fx);
 }
 
-static void test_turn_left_90(void **state) { (void)state; check_turn(90, 0); }
-static void test_turn_right_90(void **state) { (void)state; check_turn(-90, 0); }
-static void test_turn_left_30(void **state) { (void)state; check_turn(30, 0); }
-static void test_turn_around_180(void **state) { (void)state; check_turn(180, 0); }
-static void test_turn_from_moved_start(void **state) { (void)state; check_turn(-135, 1); }
+static void test_turn_left_90(void **state) { (void)state; check_move(90, 0, 0, 0, 0); }
+static void test_turn_right_90(void **state) { (void)state; check_move(-90, 0, 0, 0, 1); }
+static void test_turn_left_30(void **state) { (void)state; check_move(30, 0, 0, 0, 0); }
+static void test_turn_around_180(void **state) { (void)state; check_move(180, 0, 0, 0, 0); }
+static void test_turn_from_moved_start(void **state) { (void)state; check_move(-135, 0, 0, 1, 1); }
+/* straight forward without a turn: the left foot by convention */
+static void test_move_forward_20(void **state) { (void)state; check_move(0, 20, 0, 0, 0); }
+static void test_move_left_30(void **state) { (void)state; check_move(0, 0, 30, 0, 0); }
+/* straight back: the foot on the side of the turn */
+static void test_move_back_15_turn_right_45(void **state) { (void)state; check_move(-45, -15, 0, 1, 1); }
+static void test_move_diagonal_40(void **state) { (void)state; check_move(0, 40 * sqrt(0.5), -40 * sqrt(0.5), 1, 1); }
 
 static void test_frame_counts(void **state)
 {
@@ -379,7 +420,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_turn_left_90),  cmocka_unit_test(test_turn_right_90),
         cmocka_unit_test(test_turn_left_30),  cmocka_unit_test(test_turn_around_180),
-        cmocka_unit_test(test_turn_from_moved_start), cmocka_unit_test(test_frame_counts),
+        cmocka_unit_test(test_turn_from_moved_start), cmocka_unit_test(test_move_forward_20),
+        cmocka_unit_test(test_move_left_30), cmocka_unit_test(test_move_back_15_turn_right_45),
+        cmocka_unit_test(test_move_diagonal_40), cmocka_unit_test(test_frame_counts),
         cmocka_unit_test(test_bad_inputs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
