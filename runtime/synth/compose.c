@@ -67,6 +67,7 @@
 #define COMPOSE_CARRY_FORWARD_CM 35.0  /* and their distance in front of the hips */
 #define COMPOSE_TURN_STEP_S 0.65       /* a step of the turn in place (both feet): calm, not brisk */
 #define COMPOSE_IK_ITERATIONS 20
+#define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
 
 enum { SLOT_START, SLOT_CONTACT, SLOT_END, NSLOTS };
 static const char *const slot_labels[NSLOTS] = {IR_LABEL_START_CONTACT, IR_LABEL_CONTACT, IR_LABEL_END_CONTACT};
@@ -905,7 +906,7 @@ int compose_apply(synth_ctx *c)
         ik_options io;
         ik_options_default(&io);
         io.max_iterations = COMPOSE_IK_ITERATIONS;
-        io.refine_passes = 8;
+        io.tolerance_cm = COMPOSE_IK_TOLERANCE_CM;
         ik_report rep;
         if (ik_edit_frames(&c->rig, &view, first, last, track_targets, &ts, &io, &rep, c->d)) return -1;
     }

@@ -571,6 +571,24 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
     return t;
 }
 
+static int vec3_same(vec3 a, vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+static int same_targets(const ik_target *a, const ik_target *b, int na, int nb)
+{
+    if (na != nb) return 0;
+    for (int i = 0; i < na; i++) {
+        const ik_target *x = &a[i], *y = &b[i];
+        if (x->joint != y->joint || x->has_position != y->has_position || x->has_orientation != y->has_orientation ||
+            x->has_aim != y->has_aim || x->position_weight != y->position_weight ||
+            x->orientation_weight != y->orientation_weight || x->aim_weight != y->aim_weight)
+            return 0;
+        if (x->has_position && !vec3_same(x->position, y->position)) return 0;
+        if (x->has_orientation && memcmp(&x->orientation, &y->orientation, sizeof x->orientation)) return 0;
+        if (x->has_aim && (!vec3_same(x->aim_axis, y->aim_axis) || !vec3_same(x->aim_point, y->aim_point))) return 0;
+    }
+    return 1;
+}
+
 int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_targets_fn targets_at, void *user,
                    const ik_options *opt, ik_report *report, diag_sink *d)
 {
@@ -580,18 +598,42 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
     vec3 gpos[SKEL_MAX_JOINTS];
     quat grot[SKEL_MAX_JOINTS];
     ik_report acc = {0};
+    ik_chain prev_chain = {0};
+    int prev = -1, prev_nt = 0; /* the frame solved last, its targets and unedited pose */
+    ik_target prev_targets[IK_MAX_TARGETS];
+    quat *prev_in = malloc(sizeof(quat) * (size_t)m->njoints);
+    if (!prev_in) return diag_error(d, NULL, 0, 0, "ik: out of memory");
     for (int f = first; f <= last; f++) {
         ik_chain chain = {0};
         ik_target targets[IK_MAX_TARGETS];
         int full = 0;
         fk_frame(rig->skel, m, f, gpos, grot);
         int nt = targets_at(user, f, gpos, grot, &chain, targets, &full, d);
-        if (nt < 0) return -1;
+        if (nt < 0) {
+            free(prev_in);
+            return -1;
+        }
         if (nt == 0) continue;
         quat *rot = motion_rot(m, f);
         ik_report r;
-        if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0)
+        int same_chain = prev == f - 1 && prev_chain.njoints == chain.njoints &&
+                         memcmp(prev_chain.joints, chain.joints, sizeof(int) * (size_t)chain.njoints) == 0;
+        /* a held pose with the same targets (holds, waits) has the previous frame's solution */
+        if (same_chain && same_targets(targets, prev_targets, nt, prev_nt) &&
+            memcmp(rot, prev_in, sizeof(quat) * (size_t)m->njoints) == 0) {
+            for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = motion_rot(m, f - 1)[chain.joints[k]];
+            prev = f;
+            continue;
+        }
+        memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);
+        memcpy(prev_targets, targets, sizeof(ik_target) * (size_t)nt);
+        prev_nt = nt;
+        if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0) {
+            free(prev_in);
             return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
+        }
+        prev = f;
+        prev_chain = chain;
         if (full) report_worst(&acc, &r);
         if (f > 0)
             for (int k = 0; k < chain.njoints; k++) {
@@ -599,6 +641,7 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
                 rot[j] = quat_hemisphere(rot[j], motion_rot(m, f - 1)[j]);
             }
     }
+    free(prev_in);
     if (report) *report = acc;
     return 0;
 }

@@ -10,7 +10,8 @@
 #define TURN_LEAD_S 0.1          /* the shoulders finish turning this much before the hips */
 #define TURN_MAX_FRAMES 1000000
 #define TURN_SIDE_MIN_CM 2 /* sideways share of a move from which the foot on that side leads */
-#define TURN_DROP_EASE_CM 0.5 /* the hips' drop eases in over this much needed drop */
+#define TURN_SHIFT_CM_PER_S 25 /* a step shifting the body further lasts longer than step_s */
+#define TURN_STRETCH_CM 0.1 /* a leg may reach this much past its start length before the hips lower */
 
 void turn_options_default(turn_options *o)
 {
@@ -46,7 +47,9 @@ static int turn_plan(double angle, double dx, double dz, double fps, const turn_
     double distance = hypot(dx, dz);
     double steps = fmax(ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9), ceil(distance / o->max_step_cm - 1e-9));
     if (steps < 1 && (angle != 0 || distance != 0)) steps = 1;
-    double frames = steps * o->step_s * fps;
+    /* a brisker shift would swing the feet harder than a captured walk does */
+    double step_s = steps > 0 ? fmax(o->step_s, distance / steps / TURN_SHIFT_CM_PER_S) : o->step_s;
+    double frames = steps * step_s * fps;
     if (frames > TURN_MAX_FRAMES) {
         *why = "turn or move too long (more than a million frames)";
         return -1;
@@ -92,6 +95,14 @@ static double turn_body_yaw(double u, int nsteps)
     return k + to_end + v0 * start_speed + v1 * end_speed;
 }
 
+/* 64 s^3 (1-s)^3: 0 to 1 (at s = 1/2) and back over [0, 1], with zero
+ * velocity and acceleration at both ends. */
+static double turn_bump(double s)
+{
+    double rest = 1 - s;
+    return 64 * s * s * s * rest * rest * rest;
+}
+
 typedef struct {
     double yaw;  /* placement turned and shifted so far, in steps */
     double lift; /* height above the placement, fraction of lift_cm */
@@ -116,9 +127,8 @@ static turn_foot_phase turn_foot_at(double u, int nsteps, int leading)
     } else if (s >= 1) {
         f.yaw = k + 1;
     } else {
-        double rest = 1 - s;
         f.yaw = k + ik_blend_weight(s);
-        f.lift = 64 * s * s * s * rest * rest * rest;
+        f.lift = turn_bump(s);
         f.planted = 0;
     }
     return f;
@@ -144,18 +154,6 @@ static vec3 turn_path_point(const turn_path *tp, double p, vec3 x)
     return vec3_add(vec3_add(tp->pivot, vec3_scale(tp->step_shift, p)), turned);
 }
 
-/* A C2 ramp of the drop a leg needs, r cm: 0 up to r = 0 (so the start and
- * end poses stay exact), r - TURN_DROP_EASE_CM / 2 from TURN_DROP_EASE_CM on,
- * a quartic in between (the leg stretches by at most TURN_DROP_EASE_CM / 2
- * past its start length). */
-static double turn_drop_ramp(double r)
-{
-    const double e = TURN_DROP_EASE_CM;
-    if (r <= 0) return 0;
-    if (r >= e) return r - 0.5 * e;
-    return r * r * r / (e * e) - r * r * r * r / (2 * e * e * e);
-}
-
 /* The foot that steps first: the one on the side of the move (in the start
  * pose's frame) when it goes sideways by TURN_SIDE_MIN_CM or more, else the
  * one on the side of the turn, else (straight forward or back, or nothing)
@@ -168,6 +166,64 @@ static int turn_leading_side(double angle, double dx, double dz, vec3 left_hip, 
     double sideways = across > 0 ? (dx * left.x + dz * left.z) / across : 0;
     if (fabs(sideways) >= TURN_SIDE_MIN_CM) return sideways > 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
     return angle >= 0 ? IK_SIDE_LEFT : IK_SIDE_RIGHT;
+}
+
+/* What a composition's frames are made of, fixed before the first. */
+typedef struct {
+    turn_path path;
+    int nsteps, nframes, leading_side;
+    int hip_joints[2], feet[2];
+    const vec3 *g0; /* the start pose's global positions and rotations */
+    const quat *r0;
+    double leg_length[2]; /* hip to ankle in the start pose */
+    double lift_cm;
+} turn_stepping;
+
+/* The feet's IK targets and plants at time u (in steps), and *need: how much
+ * the hips must lower so that no leg reaches more than TURN_STRETCH_CM past
+ * its start length (the body at its progress at u, not yet lowered). */
+static int turn_feet_at(const turn_stepping *pf, double u, ik_target targets[2], int planted[2], double *need,
+                        diag_sink *d)
+{
+    double progress = turn_body_yaw(u, pf->nsteps);
+    *need = 0;
+    for (int side = 0; side < 2; side++) {
+        turn_foot_phase ph = turn_foot_at(u, pf->nsteps, side == pf->leading_side);
+        int foot = pf->feet[side];
+        vec3 position = turn_path_point(&pf->path, ph.yaw, pf->g0[foot]);
+        position.y += pf->lift_cm * ph.lift;
+        targets[side] = (ik_target){.joint = foot,
+                                    .has_position = 1,
+                                    .position = position,
+                                    .has_orientation = 1,
+                                    .orientation = quat_mul(turn_path_rotation(&pf->path, ph.yaw), pf->r0[foot])};
+        planted[side] = ph.planted;
+        vec3 hip = turn_path_point(&pf->path, progress, pf->g0[pf->hip_joints[side]]);
+        double across = hypot(position.x - hip.x, position.z - hip.z), length = pf->leg_length[side];
+        if (across >= length) return diag_error(d, NULL, 0, 0, "turn: a step is too long for the legs");
+        *need = fmax(*need, hip.y - position.y - sqrt(length * length - across * across) - TURN_STRETCH_CM);
+    }
+    return 0;
+}
+
+/* The hips' drop over step k is peak * turn_bump(u - k): the least peak
+ * that covers every frame's need in the step (the spread feet need most
+ * around double support, nothing at the step's ends, where the feet are
+ * together), so the height is C2 and still at the step boundaries. */
+static int turn_step_drop(const turn_stepping *pf, int k, double *peak, diag_sink *d)
+{
+    *peak = 0;
+    double frames_per_step = (pf->nframes - 1.0) / pf->nsteps;
+    int first = (int)ceil(k * frames_per_step), last = (int)floor((k + 1) * frames_per_step);
+    for (int f = first; f <= last; f++) {
+        double u = pf->nsteps * (double)f / (pf->nframes - 1), t = u - k, need;
+        ik_target targets[2];
+        int planted[2];
+        if (t <= 0 || t >= 1) continue;
+        if (turn_feet_at(pf, u, targets, planted, &need, d) != 0) return -1;
+        if (need > 0) *peak = fmax(*peak, need / turn_bump(t));
+    }
+    return 0;
 }
 
 int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, double angle_rad, double dx, double dz,
@@ -197,11 +253,11 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
     static const char *const leg_names[2][3] = {{"UpperLeg_L", "LowerLeg_L", "Foot_L"},
                                                 {"UpperLeg_R", "LowerLeg_R", "Foot_R"}};
     ik_chain legs[2];
-    int hip_joints[2], feet[2];
+    turn_stepping pf = {.nsteps = nsteps, .nframes = nframes, .lift_cm = o->lift_cm};
     for (int side = 0; side < 2; side++) {
         if (ik_chain_named(rig, leg_names[side], 3, &legs[side], d) != 0) return -1;
-        hip_joints[side] = skel_find(s, leg_names[side][0]);
-        feet[side] = skel_find(s, leg_names[side][2]);
+        pf.hip_joints[side] = skel_find(s, leg_names[side][0]);
+        pf.feet[side] = skel_find(s, leg_names[side][2]);
     }
     /* the upper body's lead is shared by the spine joints the skeleton has */
     int spine[2] = {skel_find(s, "Spine"), skel_find(s, "Chest")}, nspine = (spine[0] >= 0) + (spine[1] >= 0);
@@ -209,32 +265,41 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
     vec3 g0[SKEL_MAX_JOINTS];
     quat r0[SKEL_MAX_JOINTS], grot[SKEL_MAX_JOINTS];
     fk_pose(s, trans0, rot0, g0, r0);
-    double leg_length[2]; /* hip to ankle in the start pose: no frame asks a leg for more */
-    for (int side = 0; side < 2; side++) leg_length[side] = vec3_dist(g0[hip_joints[side]], g0[feet[side]]);
-    const vec3 up = vec3_make(0, 1, 0);
+    pf.g0 = g0;
+    pf.r0 = r0;
+    for (int side = 0; side < 2; side++) pf.leg_length[side] = vec3_dist(g0[pf.hip_joints[side]], g0[pf.feet[side]]);
+    pf.leading_side = turn_leading_side(angle_rad, dx, dz, g0[pf.hip_joints[IK_SIDE_LEFT]], g0[pf.hip_joints[IK_SIDE_RIGHT]]);
     /* rotations about Y through the pivot: its height is moot */
-    turn_path path = {.pivot = g0[hips],
-                      .step_shift = nsteps ? vec3_make(dx / nsteps, 0, dz / nsteps) : vec3_zero(),
-                      .step_yaw = nsteps ? angle_rad / nsteps : 0};
+    pf.path = (turn_path){.pivot = g0[hips],
+                          .step_shift = nsteps ? vec3_make(dx / nsteps, 0, dz / nsteps) : vec3_zero(),
+                          .step_yaw = nsteps ? angle_rad / nsteps : 0};
     /* the upper body runs the hips' yaw profile compressed so that it ends
      * TURN_LEAD_S earlier (unless that is most of the turn) */
     double lead_u = TURN_LEAD_S * nsteps * fps / (nframes - 1), upper_speed = 1;
     if (nsteps > 0 && lead_u < 0.5 * nsteps) upper_speed = nsteps / (nsteps - lead_u);
-    int leading_side = turn_leading_side(angle_rad, dx, dz, g0[hip_joints[IK_SIDE_LEFT]], g0[hip_joints[IK_SIDE_RIGHT]]);
+    const vec3 up = vec3_make(0, 1, 0);
     unsigned char *contact[2] = {contact_left, contact_right};
     ik_options ik_opt;
     ik_options_default(&ik_opt);
 
+    int drop_step = -1;
+    double drop_peak = 0;
     for (int f = 0; f < nframes; f++) {
         vec3 *trans = motion_trans(out, f);
         quat *rot = motion_rot(out, f);
         memcpy(trans, trans0, sizeof(vec3) * nj);
         memcpy(rot, rot0, sizeof(quat) * nj);
-        double u = nsteps * (double)f / (nframes - 1), yaw_steps = turn_body_yaw(u, nsteps);
-        trans[0] = turn_path_point(&path, yaw_steps, trans0[0]);
-        rot[0] = quat_normalize(quat_mul(turn_path_rotation(&path, yaw_steps), rot0[0]));
-        if (nspine > 0 && path.step_yaw != 0) {
-            double lead = path.step_yaw * (turn_body_yaw(u * upper_speed, nsteps) - yaw_steps) / nspine;
+        double u = nsteps * (double)f / (nframes - 1), progress = turn_body_yaw(u, nsteps);
+        trans[0] = turn_path_point(&pf.path, progress, trans0[0]);
+        rot[0] = quat_normalize(quat_mul(turn_path_rotation(&pf.path, progress), rot0[0]));
+        if (nsteps > 0) {
+            int k = u < nsteps ? (int)floor(u) : nsteps - 1;
+            if (k != drop_step && turn_step_drop(&pf, k, &drop_peak, d) != 0) return -1;
+            drop_step = k;
+            trans[0].y -= drop_peak * turn_bump(u - k);
+        }
+        if (nspine > 0 && pf.path.step_yaw != 0) {
+            double lead = pf.path.step_yaw * (turn_body_yaw(u * upper_speed, nsteps) - progress) / nspine;
             fk_pose(s, trans, rot, NULL, grot);
             for (int i = 0; i < 2; i++) {
                 int j = spine[i], p = j >= 0 ? s->joints[j].parent : -1;
@@ -246,29 +311,13 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
             }
         }
         ik_target targets[2];
-        double drop = 0;
+        int planted[2];
+        double need;
+        if (turn_feet_at(&pf, u, targets, planted, &need, d) != 0) return -1;
         for (int side = 0; side < 2; side++) {
-            turn_foot_phase ph = turn_foot_at(u, nsteps, side == leading_side);
-            quat placed = turn_path_rotation(&path, ph.yaw);
-            vec3 position = turn_path_point(&path, ph.yaw, g0[feet[side]]);
-            position.y += o->lift_cm * ph.lift;
-            targets[side] = (ik_target){.joint = feet[side],
-                                        .has_position = 1,
-                                        .position = position,
-                                        .has_orientation = 1,
-                                        .orientation = quat_mul(placed, r0[feet[side]])};
-            if (contact[side]) contact[side][f] = (unsigned char)ph.planted;
-            /* the hips lower by what the feet's spread needs (both legs' shares:
-             * a smooth sum, most at double support, as in a walk) */
-            vec3 hip = turn_path_point(&path, yaw_steps, g0[hip_joints[side]]);
-            double across = hypot(position.x - hip.x, position.z - hip.z);
-            if (across >= leg_length[side])
-                return diag_error(d, NULL, 0, 0, "turn: a step of %.1f cm is too long for the legs", o->max_step_cm);
-            drop += turn_drop_ramp(hip.y - position.y - sqrt(leg_length[side] * leg_length[side] - across * across));
-        }
-        trans[0].y -= drop;
-        for (int side = 0; side < 2; side++)
             if (ik_solve_pose(rig, &legs[side], &targets[side], 1, &ik_opt, trans, rot, NULL, d) != 0) return -1;
+            if (contact[side]) contact[side][f] = (unsigned char)planted[side];
+        }
         if (f > 0) {
             const quat *prev = motion_rot(out, f - 1);
             for (int j = 0; j < nj; j++) rot[j] = quat_hemisphere(rot[j], prev[j]);

@@ -6,7 +6,9 @@
  * hips' floor point and a floor displacement (dx, dz) of that point — is
  * split into n = max(ceil(|angle| / max_step_deg), ceil(|(dx, dz)| /
  * max_step_cm)) equal steps (at least one unless both are 0), each lasting
- * step_s.  Step k + 1 takes the body's floor transform after step k, turns it
+ * step_s, or longer when a step shifts the body by more than 25 cm/s *
+ * step_s: then shift / (25 cm/s), so a moving step never swings the feet
+ * harder than a captured walk does (20 cm in one step takes 0.8 s).  Step k + 1 takes the body's floor transform after step k, turns it
  * by delta = angle / n about the hips' vertical axis where step k left it,
  * and shifts it by (dx, dz) / n; after p steps (p fractional in between) a
  * point x goes to pivot + p (dx, 0, dz) / n + R(p delta) (x - pivot).
@@ -67,8 +69,8 @@ void turn_options_default(turn_options *o);
 int turn_nframes(double angle_rad, double fps, const turn_options *o);
 
 /* Frames of a turn by angle_rad with a floor displacement (dx, dz), cm in
- * model space (Y up), of the hips' floor point: round(n * step_s * fps) + 1,
- * at least 2, with n the steps above.  -1 as turn_nframes, or for a
+ * model space (Y up), of the hips' floor point: round(n * T * fps) + 1, at
+ * least 2, with n the steps above and T = max(step_s, |(dx, dz)| / n / 25 cm/s).  -1 as turn_nframes, or for a
  * non-finite dx or dz.  turn_nframes(a, ...) is turn_move_nframes(a, 0, 0, ...). */
 int turn_move_nframes(double angle_rad, double dx, double dz, double fps, const turn_options *o);
 
