@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # bench_batch — `motionc compile PLANS --out-dir DIR -j N` on the two example
-# workplaces: every example plan (they need composed actions the model does
-# not have yet, so they fail; the bench shows why) and plans that synthesise
-# today (three copies of each).  Figures per batch, -j1 against -j2: time per plan, frames/s.  The
+# workplaces: every example plan (every elementary action, composed ones
+# included) and shorter plans (three copies of each).  Figures per batch, -j1
+# against -j2: time per plan, frames/s; and the example plan's own.  The
 # default model is trained first into a scratch directory (about 10 s).
 # Environment: MOTIONC, MOCAP_DIR.  Figures only; fails only when a run breaks.
 set -euo pipefail
@@ -70,6 +70,7 @@ for ex in pick-place-cell screw-station; do
       echo "-- $ex (-j1)"
       cat "$out.txt"
       grep -m1 "^$dir/example.wi:[0-9]*:[0-9]*: error:" "$out.err" | sed "s|^$dir/|example plan failed: |" || true
+      grep "^$dir/example.wi " "$out.txt" | awk '{ printf "example plan: %d frames in %s s: %.0f frames/s\n", $3, $6, $3 / $6 }' || true
     fi
     # the summary's ok rows: frames and time taken; its last line: the wall time
     awk -v ex="$ex" -v j="$j" '

@@ -62,6 +62,7 @@ typedef struct {
     double facing_err_deg;      /* hips and shoulders, largest */
     double hips_end_cm;         /* hips' floor point on the last frame from its start + (dx, dz) */
     double hips_drift_cm;       /* hips' floor point from the segment start..end, largest over frames */
+    double hips_drop_cm;        /* hips below their start height, largest */
     double slide_cm;            /* planted Foot or Toes joint from where its plant began, largest */
     double slide_deg;           /* planted foot's orientation, likewise */
     double lift_min, lift_max;  /* peak ankle lift of the swings, smallest and largest, cm */
@@ -139,7 +140,8 @@ static turn_result run_move(fixture *fx, const vec3 *trans0, const quat *rot0, d
     int nj = fx->s.njoints;
     r.nframes = turn_move_nframes(angle, dx, dz, fps, o);
     r.nsteps = (int)fmax(ceil(fabs(angle_deg) / o->max_step_deg - 1e-9), ceil(distance / o->max_step_cm - 1e-9));
-    assert_int_equal(r.nframes, (int)lround(r.nsteps * o->step_s * fps) + 1);
+    double step_s = fmax(o->step_s, distance / r.nsteps / 25); /* a shift lasts at least 1 s per 25 cm */
+    assert_int_equal(r.nframes, (int)lround(r.nsteps * step_s * fps) + 1);
     if (!moves) assert_int_equal(turn_nframes(angle, fps, o), r.nframes);
     motion out;
     assert_int_equal(motion_init(&out, r.nframes, nj, 1), 0);
@@ -185,6 +187,7 @@ static turn_result run_move(fixture *fx, const vec3 *trans0, const quat *rot0, d
         h.y = 0;
         double along = moves ? vec3_dot(h, shift) / distance : 0, t = moves ? fmin(fmax(along / distance, 0), 1) : 0;
         r.hips_drift_cm = fmax(r.hips_drift_cm, vec3_dist(h, vec3_scale(shift, t)));
+        r.hips_drop_cm = fmax(r.hips_drop_cm, pivot.y - g[(size_t)f * nj + hips].y);
         progress[f] = along;
         assert_legs_within_limits(fx, rot0, motion_rot(&out, f));
     }
@@ -252,9 +255,9 @@ static turn_result run_move(fixture *fx, const vec3 *trans0, const quat *rot0, d
      * normal walk (legs and upper body separately), which a pop — an IK flip,
      * a speed jump between steps — would exceed by far. */
     max_accel(&fx->s, g, r.nframes, r.accel_cm);
-    printf("turn %+6.1f deg move (%+.0f, %+.0f) cm: %d frames %d steps, %s foot first, facing err %.3f deg, hips end %.3f cm, drift %.3f cm, slide %.4f cm %.4f deg, "
+    printf("turn %+6.1f deg move (%+.0f, %+.0f) cm: %d frames %d steps, %s foot first, facing err %.3f deg, hips end %.3f cm, drift %.3f cm, drop %.2f cm, slide %.4f cm %.4f deg, "
            "lift %.2f..%.2f cm, yaw accel %.2f delta/T^2, speed at ends %.3f between steps %.2f of mean, accel legs %.3f rest %.3f cm/frame^2, shoulder lead %.2f deg, final %.4f cm, %.2f ms/frame\n",
-           angle_deg, dx, dz, r.nframes, r.nsteps, r.first_side ? "right" : "left", r.facing_err_deg, r.hips_end_cm, r.hips_drift_cm, r.slide_cm, r.slide_deg, r.lift_min,
+           angle_deg, dx, dz, r.nframes, r.nsteps, r.first_side ? "right" : "left", r.facing_err_deg, r.hips_end_cm, r.hips_drift_cm, r.hips_drop_cm, r.slide_cm, r.slide_deg, r.lift_min,
            r.lift_max, r.yaw_accel_ratio, r.end_speed_ratio, r.boundary_speed_ratio, r.accel_cm[0], r.accel_cm[1], r.lead_deg, r.final_err_cm, r.ms_per_frame);
     free(contact[0]);
     free(contact[1]);
@@ -310,6 +313,7 @@ static void check_move(double angle_deg, double forward_cm, double left_cm, int 
     if (r.facing_err_deg > 1.0) fail_msg("facing off by %.3f deg", r.facing_err_deg);
     if (r.hips_end_cm > 1.0) fail_msg("hips' floor point ends %.3f cm from start + (dx, dz)", r.hips_end_cm);
     if (r.hips_drift_cm > 3.0) fail_msg("hips drift %.3f cm off their floor path", r.hips_drift_cm);
+    if (r.hips_drop_cm > 3.0) fail_msg("hips lower by %.2f cm", r.hips_drop_cm);
     if (r.slide_cm > 0.3) fail_msg("planted foot slides %.4f cm", r.slide_cm);
     if (r.slide_deg > 0.5) fail_msg("planted foot turns %.4f deg", r.slide_deg);
     if (r.lift_min < 0.5 * o.lift_cm || r.lift_max > 1.5 * o.lift_cm)
@@ -345,6 +349,10 @@ static void test_move_left_30(void **state) { (void)state; check_move(0, 0, 30, 
 /* straight back: the foot on the side of the turn */
 static void test_move_back_15_turn_right_45(void **state) { (void)state; check_move(-45, -15, 0, 1, 1); }
 static void test_move_diagonal_40(void **state) { (void)state; check_move(0, 40 * sqrt(0.5), -40 * sqrt(0.5), 1, 1); }
+/* the ends of the range: 45 cm in 2 steps of 22.5, and a 5 cm nudge */
+static void test_move_forward_45(void **state) { (void)state; check_move(0, 45, 0, 0, 0); }
+static void test_move_right_45_turn_left_90(void **state) { (void)state; check_move(90, 0, -45, 1, 1); }
+static void test_move_back_5(void **state) { (void)state; check_move(0, -5, 0, 0, 0); }
 
 static void test_frame_counts(void **state)
 {
@@ -357,6 +365,17 @@ static void test_frame_counts(void **state)
     assert_int_equal(turn_nframes(30 * GEOM_DEG, 30, &o), 16);
     assert_int_equal(turn_nframes(180 * GEOM_DEG, 60, &o), 121);
     assert_int_equal(turn_nframes(0, 30, &o), 2);
+    /* moves: steps of at most 25 cm, at least 1 s per 25 cm */
+    assert_int_equal(turn_move_nframes(0, 0, 20, 30, &o), 25);            /* 1 step of 0.8 s */
+    assert_int_equal(turn_move_nframes(0, 30, 0, 30, NULL), 37);          /* 2 of 15 cm, 0.6 s */
+    assert_int_equal(turn_move_nframes(0, -10, 0, 30, &o), 16);           /* 1 of step_s */
+    assert_int_equal(turn_move_nframes(-45 * GEOM_DEG, 0, -15, 30, &o), 19);
+    assert_int_equal(turn_move_nframes(180 * GEOM_DEG, 0, 10, 30, &o), 61); /* the turn's 4 steps */
+    assert_int_equal(turn_move_nframes(0, 30, 40, 30, &o), 61);           /* 50 cm: 2 of 1 s */
+    assert_int_equal(turn_move_nframes(90 * GEOM_DEG, 0, 0, 30, &o), turn_nframes(90 * GEOM_DEG, 30, &o));
+    assert_int_equal(turn_move_nframes(0, 0, 0, 30, &o), 2);
+    o.max_step_cm = 10;
+    assert_int_equal(turn_move_nframes(0, 0, 20, 30, &o), 31);            /* 2 of 10 cm, step_s */
     o.step_s = 0.01;
     assert_int_equal(turn_nframes(10 * GEOM_DEG, 30, &o), 2);
 }
@@ -382,6 +401,16 @@ static void test_bad_inputs(void **state)
     bad = o;
     bad.lift_cm = -1;
     assert_int_equal(turn_nframes(1, 30, &bad), -1);
+    assert_int_equal(turn_move_nframes(0, NAN, 0, 30, &o), -1);
+    assert_int_equal(turn_move_nframes(0, 0, -INFINITY, 30, &o), -1);
+    assert_int_equal(turn_move_nframes(0, 1e9, 0, 30, &o), -1); /* a million frames and more */
+    turn_options bad_step = o;
+    bad_step.max_step_cm = 0;
+    assert_int_equal(turn_move_nframes(0, 10, 0, 30, &bad_step), -1);
+    bad_step.max_step_cm = 60;
+    assert_int_equal(turn_move_nframes(0, 10, 0, 30, &bad_step), -1);
+    bad_step.max_step_cm = NAN;
+    assert_int_equal(turn_nframes(1, 30, &bad_step), -1);
 
     int nj = fx.s.njoints, n = turn_nframes(GEOM_PI / 2, 30, &o);
     const vec3 *trans = motion_trans(&fx.m, 0);
@@ -394,6 +423,17 @@ static void test_bad_inputs(void **state)
     assert_int_equal(turn_compose(&fx.rig, trans, rot, GEOM_PI / 2, 0, &o, &out, NULL, NULL, &d), -1);
     assert_int_equal(turn_compose(&fx.rig, trans, rot, GEOM_PI / 2, 30, &bad, &out, NULL, NULL, &d), -1);
     assert_int_equal(turn_compose(NULL, trans, rot, GEOM_PI / 2, 30, &o, &out, NULL, NULL, &d), -1);
+    assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, NAN, 0, 30, &o, &out, NULL, NULL, &d), -1);
+    assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, 0, INFINITY, 30, &o, &out, NULL, NULL, &d), -1);
+    assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, 0, 0, 30, &bad_step, &out, NULL, NULL, &d), -1);
+    /* a move needs its own frame count: 90 degrees and 40 cm take 2 steps of 0.8 s, not 2 of 0.5 */
+    diag_sink move_frames;
+    diag_sink_init(&move_frames);
+    assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, 40, 0, 30, &o, &out, NULL, NULL, &move_frames), -1);
+    char move_buf[256];
+    assert_non_null(diag_first_error(&move_frames, move_buf, sizeof move_buf));
+    assert_non_null(strstr(move_buf, "frames"));
+    diag_sink_free(&move_frames);
     /* the output must have exactly the turn's frames */
     diag_sink frames;
     diag_sink_init(&frames);
@@ -408,8 +448,9 @@ static void test_bad_inputs(void **state)
     broken[nj - 1].x = NAN;
     assert_int_equal(turn_compose(&fx.rig, trans, broken, GEOM_PI / 2, 30, &o, &out, NULL, NULL, &d), -1);
     free(broken);
-    /* and the right one works, with NULL contacts and default options */
+    /* and the right one works, with NULL contacts and default options, also as a move by 0 */
     assert_int_equal(turn_compose(&fx.rig, trans, rot, GEOM_PI / 2, 30, NULL, &out, NULL, NULL, &d), 0);
+    assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, 0, 0, 30, NULL, &out, NULL, NULL, &d), 0);
     diag_sink_free(&d);
     motion_free(&out);
     unload(&fx);
@@ -422,7 +463,9 @@ int main(void)
         cmocka_unit_test(test_turn_left_30),  cmocka_unit_test(test_turn_around_180),
         cmocka_unit_test(test_turn_from_moved_start), cmocka_unit_test(test_move_forward_20),
         cmocka_unit_test(test_move_left_30), cmocka_unit_test(test_move_back_15_turn_right_45),
-        cmocka_unit_test(test_move_diagonal_40), cmocka_unit_test(test_frame_counts),
+        cmocka_unit_test(test_move_diagonal_40), cmocka_unit_test(test_move_forward_45),
+        cmocka_unit_test(test_move_right_45_turn_left_90), cmocka_unit_test(test_move_back_5),
+        cmocka_unit_test(test_frame_counts),
         cmocka_unit_test(test_bad_inputs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
