@@ -66,11 +66,16 @@
 #define COMPOSE_CARRY_HEIGHT_CM 100.0  /* an object in both hands: height of the hands */
 #define COMPOSE_CARRY_FORWARD_CM 35.0  /* and their distance in front of the hips */
 #define COMPOSE_TURN_STEP_S 0.65       /* a step of the turn in place (both feet): calm, not brisk */
+#define COMPOSE_STAND_CM 3.0          /* after a retrieve: farther than this from the stance ... */
+#define COMPOSE_STAND_DEG 5.0         /* ... or turned more: step back (up to COMPOSE_STEP_BACK_MAX_CM) */
+#define COMPOSE_STEP_BACK_MAX_CM 60.0
 #define COMPOSE_IK_ITERATIONS 20
 #define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
 
 enum { SLOT_START, SLOT_CONTACT, SLOT_END, NSLOTS };
 static const char *const slot_labels[NSLOTS] = {IR_LABEL_START_CONTACT, IR_LABEL_CONTACT, IR_LABEL_END_CONTACT};
+
+static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name, double *seconds, int *steps);
 
 static int frames_of(const synth_ctx *c, double seconds)
 {
@@ -306,9 +311,6 @@ static int add_seg(synth_ctx *c, track *t, track_seg seg)
     track_seg *prev = track_last(t);
     if (prev && seg.first <= prev->last) seg.first = prev->last + 1;
     if (seg.first > seg.last) return 0;
-    if (prev && seg.first - prev->last <= prev->blend_out + seg.blend_in && prev->kind == TRACK_BODY &&
-        seg.kind != TRACK_BODY)
-        seg.blend_in = seg.first - prev->last; /* from a carried pose straight to the target */
     return track_add(t, &seg, c->d);
 }
 
@@ -371,18 +373,28 @@ static void plan_hand(const hand_keys *hk, vec3 fallback, hand_plan *hp)
 }
 
 /* The hand's track of a task: approach, the targets at start_contact (S),
- * contact (C) and end_contact (E), and back to the captured motion. */
-static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int S, int C, int E, int blend_out)
+ * contact (C) and end_contact (E), and back to the captured motion.  The
+ * way in spans the reach from its first frame (or, for an object the hands
+ * keep between them, goes straight on from the carried pose), the way out
+ * blend_out frames of the retrieve: the farther the IK takes the hand from
+ * the captured reach, the more time it gets to get there. */
+static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_first, int S, int C, int E,
+                      int from_held, int blend_out)
 {
     track *t = &c->tracks[side];
-    int blend = frames_of(c, COMPOSE_BLEND_S), napp = frames_of(c, COMPOSE_APPROACH_S);
+    int napp = frames_of(c, COMPOSE_APPROACH_S);
     track_seg seg;
     if (hp->has_approach) {
         vec3 from = vec3_sub(hp->p[SLOT_START], vec3_scale(hp->approach, COMPOSE_APPROACH_CM));
-        seg = seg_make(TRACK_LINE, S - napp, S, from, hp->p[SLOT_START], blend, 0);
+        seg = seg_make(TRACK_LINE, S - napp, S, from, hp->p[SLOT_START], 0, 0);
     } else {
-        seg = seg_make(TRACK_POINT, S, S, hp->p[SLOT_START], hp->p[SLOT_START], blend, 0);
+        seg = seg_make(TRACK_POINT, S, S, hp->p[SLOT_START], hp->p[SLOT_START], 0, 0);
     }
+    track_seg *prev = track_last(t);
+    if (prev && seg.first <= prev->last) seg.first = prev->last + 1;
+    seg.blend_in = seg.first - reach_first;
+    if (from_held && prev) seg.blend_in = seg.first - prev->last;
+    if (seg.blend_in < 1) seg.blend_in = 1;
     seg.has_direction = hp->has_dir;
     seg.direction = hp->dir;
     if (add_seg(c, t, seg)) return -1;
@@ -537,6 +549,7 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
             return diag_error(c->d, NULL, 0, 0, "the skeleton has no arm chain for the %s hand", s ? "right" : "left");
     hand_plan hp[2];
     vec3 targets[2];
+    int was_held_by_both = held_by_both(c) && hands == 3, stepped_back = 0;
     for (int s = 0; s < 2; s++) {
         if (!(hands & (1 << s))) continue;
         plan_hand(&hk[s], hand_now(c, s), &hp[s]);
@@ -582,13 +595,25 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
     int retr_first;
     r = synth_step(c, ar, &rc.set, rc.variant, &cur, NULL, 0, &stand, &retr_first, labels);
     if (r < 0) return -1;
-    int blend_out = c->out.n - 1 - E < frames_of(c, COMPOSE_BLEND_S) ? c->out.n - 1 - E : frames_of(c, COMPOSE_BLEND_S);
+    /* the reach often steps towards the target and the retrieve rarely comes all the way back: before the
+     * worker moves on (the plan's paths and turns start where it stood) it steps back there; between hand
+     * tasks it stays, nearer the work */
+    double back = hypot(stand.pos.x - c->pos.x, stand.pos.z - c->pos.z), turned = fabs(synth_wrap_angle(stand.facing - c->heading));
+    ir_action_kind nk = ar->next ? ar->next->kind : IR_WAIT;
+    int moving_on = !ar->next || nk == IR_WALK || nk == IR_CARRY || nk == IR_SIDESTEP || nk == IR_TURN;
+    if (moving_on && (back > COMPOSE_STAND_CM || turned > COMPOSE_STAND_DEG * GEOM_DEG) && back <= COMPOSE_STEP_BACK_MAX_CM) {
+        double secs;
+        int steps;
+        if (step_to(c, ar, stand.pos, stand.facing, "stepBack", &secs, &steps)) return -1;
+        stepped_back = 1;
+    }
+    int blend_out = c->out.n - 1 - E;
     /* an object both hands keep: no way back to the captured arms, the hold layer takes over */
     int keep = 0;
     for (size_t i = 0; i < a->nevents; i++) keep += a->events[i].kind == IR_EVENT_ATTACH;
     if (hands == 3 && keep >= 2) blend_out = 0;
     for (int s = 0; s < 2; s++)
-        if ((hands & (1 << s)) && hand_track(c, s, &hp[s], S, C, E, blend_out)) return -1;
+        if ((hands & (1 << s)) && hand_track(c, s, &hp[s], first, S, C, E, was_held_by_both, blend_out)) return -1;
     if (a->kind == IR_SCREW) {
         const ir_params *pr = &a->params;
         double turns = (pr->present & IR_PARAM_TURNS) ? pr->turns : COMPOSE_TURNS;
@@ -609,7 +634,8 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
                  ? "the targets along the approach"
                  : "the targets",
              hp[hands == 1 ? 0 : 1].has_dir ? ", hand direction aimed" : "");
-    return add_composition(c, ar, text);
+    if (add_composition(c, ar, text)) return -1;
+    return stepped_back ? add_composition(c, ar, "composed: steps on the spot back to where the worker stood") : 0;
 }
 
 /* ================================================================ transfer */
@@ -763,24 +789,25 @@ static void keep_above_root(synth_ctx *c, int ref, int f)
     rt[c->root] = quat_normalize(quat_mul(inv, gr));
 }
 
-int compose_run_turn(synth_ctx *c, action_run *ar)
+/* Steps on the spot to the hips floor point `to` facing `facing` (radians):
+ * turns, short moves (compose_reposition's callers keep them under a step)
+ * and stepping back to where the worker stood.  *seconds receives the
+ * duration, *steps the step count. */
+static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name, double *seconds, int *steps)
 {
-    double angle = ar->a->params.angle_deg * GEOM_DEG;
-    /* an end facing (the compiler's) is where the turn must end: the turn nearest the angle that gets there */
-    const ir_constraint *tc = synth_find_trajectory(c, ar->a);
-    if (tc && tc->traj.has_end_facing)
-        angle += synth_wrap_angle(tc->traj.end_facing_deg * GEOM_DEG - c->heading - angle);
+    double angle = synth_wrap_angle(facing - c->heading), dx = to.x - c->pos.x, dz = to.z - c->pos.z;
     ik_rig *rig = synth_rig(c);
     if (!rig) return -1;
-    turn_options to;
-    turn_options_default(&to);
-    to.step_s = COMPOSE_TURN_STEP_S;
-    int n = turn_nframes(angle, c->m->fps, &to);
-    if (n < 2) return diag_error(c->d, NULL, 0, 0, "turn: bad angle %g", ar->a->params.angle_deg);
+    turn_options o;
+    turn_options_default(&o);
+    o.step_s = COMPOSE_TURN_STEP_S;
+    int n = turn_move_nframes(angle, dx, dz, c->m->fps, &o);
+    if (n < 2) return diag_error(c->d, NULL, 0, 0, "stepping: bad turn %g deg or move %g, %g cm", angle / GEOM_DEG, dx, dz);
     motion mo;
     if (motion_init(&mo, n, c->nj, c->m->fps)) return diag_error(c->d, NULL, 0, 0, "out of memory");
     int base = c->out.n - 1;
-    int rc = turn_compose(rig, out_trans(c, base), out_rot(c, base), angle, c->m->fps, &to, &mo, NULL, NULL, c->d);
+    int rc = turn_compose_move(rig, out_trans(c, base), out_rot(c, base), angle, dx, dz, c->m->fps, &o, &mo, NULL,
+                               NULL, c->d);
     if (!rc && synth_reserve(c, base + n)) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
     if (!rc) {
         for (int k = 1; k < n; k++) {
@@ -792,14 +819,47 @@ int compose_run_turn(synth_ctx *c, action_run *ar)
         }
         c->out.n = base + n;
         c->heading = synth_wrap_angle(c->heading + angle);
-        rc = synth_record(c, ar, "turnInPlace", base, SIDECAR_COMPOSED, 0, NULL);
+        c->pos = vec3_make(to.x, c->pos.y, to.z);
+        rc = synth_record(c, ar, name, base, SIDECAR_COMPOSED, 0, NULL);
     }
     motion_free(&mo);
-    if (rc) return -1;
+    double steps_turn = ceil(fabs(angle / GEOM_DEG) / o.max_step_deg - 1e-9), steps_move = ceil(hypot(dx, dz) / o.max_step_cm - 1e-9);
+    *steps = (int)fmax(1, fmax(steps_turn, steps_move));
+    *seconds = (n - 1) / c->m->fps;
+    return rc;
+}
+
+int compose_run_turn(synth_ctx *c, action_run *ar)
+{
+    double angle = ar->a->params.angle_deg * GEOM_DEG;
+    /* an end facing (the compiler's) is where the turn must end: the turn nearest the angle that gets there */
+    const ir_constraint *tc = synth_find_trajectory(c, ar->a);
+    if (tc && tc->traj.has_end_facing)
+        angle += synth_wrap_angle(tc->traj.end_facing_deg * GEOM_DEG - c->heading - angle);
+    if (fabs(angle) > GEOM_PI) {
+        /* beyond half a turn: in two parts (stepping composes the shorter way round) */
+        double secs;
+        int steps;
+        if (step_to(c, ar, c->pos, c->heading + 0.5 * angle, "turnInPlace", &secs, &steps)) return -1;
+        angle *= 0.5;
+    }
+    double secs;
+    int steps;
+    if (step_to(c, ar, c->pos, c->heading + angle, "turnInPlace", &secs, &steps)) return -1;
     char text[160];
-    snprintf(text, sizeof text, "composed: %d step(s) in place (the capture has no turn on the spot), legs by IK with "
-             "the feet planted, %.2f s", (int)ceil(fabs(angle / GEOM_DEG) / to.max_step_deg - 1e-9),
-             (n - 1) / c->m->fps);
+    snprintf(text, sizeof text, "composed: stepping in place (the capture has no turn on the spot), legs by IK with "
+             "the feet planted");
+    return add_composition(c, ar, text);
+}
+
+int compose_reposition(synth_ctx *c, action_run *ar, vec3 to, double facing)
+{
+    double secs;
+    int steps;
+    if (step_to(c, ar, to, facing, "stepOnTheSpot", &secs, &steps)) return -1;
+    char text[200];
+    snprintf(text, sizeof text, "composed: %d step(s) on the spot over %.0f cm, %.2f s (shorter than a captured step), "
+             "legs by IK with the feet planted", steps, hypot(to.x - c->pos.x, to.z - c->pos.z), secs);
     return add_composition(c, ar, text);
 }
 
@@ -847,12 +907,13 @@ int compose_hold_layer(synth_ctx *c, action_run *ar)
             return -1;
     }
     /* what the hands hold from now on */
+    int was_both = held_by_both(c);
     for (size_t i = 0; i < a->nevents; i++) {
         int s = hand_side(c, a->events[i].joint_index);
         if (s < 0) continue;
         c->held[s] = a->events[i].kind == IR_EVENT_ATTACH ? (a->events[i].object ? a->events[i].object : "") : NULL;
     }
-    if (held_by_both(c) && k != IR_TRANSFER) {
+    if (held_by_both(c) && !was_both && k != IR_TRANSFER) {
         hand_keys hk[2];
         collect_keys(c, a, hk);
         const ir_keyframe *l = first_key(&hk[0]), *r = first_key(&hk[1]);

@@ -380,26 +380,29 @@ void ik_options_default(ik_options *o)
 
 /* Fills the report's errors for the current pose; returns the largest
  * weighted target residual (cm). */
-static double measure(ik_problem *pr, ik_report *rep)
+/* Fills the report's errors of targets for a pose's global positions and
+ * rotations; returns the largest weighted target residual (cm). */
+static double targets_error(const ik_target *targets, int ntargets, const vec3 *gpos, const quat *grot,
+                            ik_report *rep)
 {
     double worst = 0;
     rep->position_error = rep->orientation_error = rep->aim_error = 0;
-    for (int t = 0; t < pr->ntargets; t++) {
-        const ik_target *tg = &pr->targets[t];
-        vec3 pe = pr->gpos[tg->joint];
+    for (int t = 0; t < ntargets; t++) {
+        const ik_target *tg = &targets[t];
+        vec3 pe = gpos[tg->joint];
         if (tg->has_position) {
             double e = vec3_dist(pe, tg->position);
             rep->position_error = fmax(rep->position_error, e);
             worst = fmax(worst, e * weight_or(tg->position_weight, 1.0));
         }
         if (tg->has_orientation) {
-            quat q = orientation_error(pr, tg);
-            double e = 2 * atan2(sqrt(q.x * q.x + q.y * q.y + q.z * q.z), q.w);
+            quat q = quat_mul(grot[tg->joint], quat_conj(quat_normalize(tg->orientation)));
+            double e = 2 * atan2(sqrt(q.x * q.x + q.y * q.y + q.z * q.z), fabs(q.w));
             rep->orientation_error = fmax(rep->orientation_error, e);
             worst = fmax(worst, e * weight_or(tg->orientation_weight, 20.0));
         }
         if (tg->has_aim) {
-            vec3 axis = quat_rotate(pr->grot[tg->joint], vec3_norm(tg->aim_axis));
+            vec3 axis = quat_rotate(grot[tg->joint], vec3_norm(tg->aim_axis));
             vec3 u = vec3_norm(vec3_sub(tg->aim_point, pe));
             double e = atan2(vec3_len(vec3_cross(axis, u)), vec3_dot(axis, u));
             rep->aim_error = fmax(rep->aim_error, e);
@@ -407,6 +410,11 @@ static double measure(ik_problem *pr, ik_report *rep)
         }
     }
     return worst;
+}
+
+static double measure(ik_problem *pr, ik_report *rep)
+{
+    return targets_error(pr->targets, pr->ntargets, pr->gpos, pr->grot, rep);
 }
 
 static int is_ancestor_or_self(const skeleton *s, int a, int j)
@@ -623,6 +631,13 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             memcmp(rot, prev_in, sizeof(quat) * (size_t)m->njoints) == 0) {
             for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = motion_rot(m, f - 1)[chain.joints[k]];
             prev = f;
+            continue;
+        }
+        /* nothing to do where the unedited pose already meets the targets (the ends of blend windows) */
+        ik_report here;
+        if (targets_error(targets, nt, gpos, grot, &here) <= (opt ? opt->tolerance_cm : 0.05)) {
+            if (full) report_worst(&acc, &here);
+            prev = -1;
             continue;
         }
         memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);

@@ -16,6 +16,9 @@
 #define MAX_OPTIONS 16       /* graph successors tried per step */
 #define MAX_WINDOW 8
 #define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
+#define SYNTH_PATH_END_CM 3.0   /* a path's end missed by more (or its facing by SYNTH_PATH_END_DEG) ... */
+#define SYNTH_PATH_END_DEG 5.0  /* ... is reached by stepping on the spot */
+#define SYNTH_SHORT_PATH_CM 45.0 /* walks shorter than this are stepped on the spot (the shortest captured step is ~30 cm) */
 #define SCREEN_MARGIN 8.0    /* step options refined: initial cost (-log-likelihood units) within this of the best */
 
 void synth_options_default(synth_options *o)
@@ -1505,13 +1508,36 @@ static int follow_path(synth_ctx *c, action_run *ar, const prim_set *setp, const
     return rc;
 }
 
+/* The captured steps end within a few cm of a path's end; what they leave
+ * (a sidestep shorter than the captured ones, say) is stepped on the spot. */
+static int finish_path(synth_ctx *c, action_run *ar, const ir_point *end, double face)
+{
+    if ((end->mask & (IR_AXIS_X | IR_AXIS_Z)) != (IR_AXIS_X | IR_AXIS_Z)) return 0;
+    double off = hypot(end->p.x - c->pos.x, end->p.z - c->pos.z);
+    double turn = isfinite(face) ? fabs(synth_wrap_angle(face - c->heading)) : 0;
+    if ((off <= SYNTH_PATH_END_CM && turn <= SYNTH_PATH_END_DEG * GEOM_DEG) || off > SYNTH_SHORT_PATH_CM) return 0;
+    return compose_reposition(c, ar, vec3_make(end->p.x, c->pos.y, end->p.z), isfinite(face) ? face : c->heading);
+}
+
 static int run_trajectory(synth_ctx *c, action_run *ar)
 {
     const ir_constraint *tc = synth_find_trajectory(c, ar->a);
+    /* a path shorter than a captured step is stepped on the spot */
+    const ir_point *pts = tc->traj.points;
+    size_t np = tc->traj.npoints;
+    double len = 0;
+    vec3 at = c->pos;
+    for (size_t i = 0; i < np; i++) {
+        len += hypot(pts[i].p.x - at.x, pts[i].p.z - at.z);
+        at = vec3_make(pts[i].p.x, c->pos.y, pts[i].p.z);
+    }
+    if (len < SYNTH_SHORT_PATH_CM && (pts[np - 1].mask & (IR_AXIS_X | IR_AXIS_Z)) == (IR_AXIS_X | IR_AXIS_Z))
+        return compose_reposition(c, ar, at, tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : c->heading);
     prim_set set;
     prims_for_action(c->m, ar->a, &set);
-    return follow_path(c, ar, &set, tc->traj.points, (int)tc->traj.npoints,
-                       tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : NAN, 0);
+    double face = tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : NAN;
+    if (follow_path(c, ar, &set, tc->traj.points, (int)tc->traj.npoints, face, 0)) return -1;
+    return finish_path(c, ar, &pts[np - 1], face);
 }
 
 /* The model's sidestep primitive toward a side ("walk_sidestepLeft"), or -1. */
@@ -1538,7 +1564,8 @@ static int run_sidestep(synth_ctx *c, action_run *ar)
         if ((end->mask & (IR_AXIS_X | IR_AXIS_Z)) == (IR_AXIS_X | IR_AXIS_Z)) pts[1] = ir_point_floor(end->p.x, end->p.z);
         if (tc->traj.has_end_facing) face = tc->traj.end_facing_deg * GEOM_DEG;
     }
-    return follow_path(c, ar, &set, pts, 2, face, 1);
+    if (follow_path(c, ar, &set, pts, 2, face, 1)) return -1;
+    return finish_path(c, ar, &pts[1], face);
 }
 
 /* ---------------------------------------------------------------- keyframes */
@@ -2211,7 +2238,8 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
     c.heading = plan->start_facing_deg * GEOM_DEG;
     for (size_t i = 0; !rc && i < plan->nactions; i++) {
         const ir_action *a = &plan->actions[i];
-        action_run ar = {a, sidecar_add_action(sc, (int)i, a), c.out.n};
+        action_run ar = {a, i + 1 < plan->nactions ? &plan->actions[i + 1] : NULL, sidecar_add_action(sc, (int)i, a),
+                         c.out.n};
         if (!ar.sa) {
             rc = diag_error(d, NULL, 0, 0, "out of memory");
             break;

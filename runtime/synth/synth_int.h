@@ -86,6 +86,7 @@ typedef enum {
 /* Per action being synthesised: its sidecar entry and where it started. */
 typedef struct {
     const ir_action *a;
+    const ir_action *next; /* the plan's next action, NULL after the last */
     sidecar_action *sa;
     int first_frame;
 } action_run;
@@ -152,6 +153,8 @@ int compose_check_look(const motion_model *m, const ir_plan *plan, const ir_acti
 int compose_run_look(synth_ctx *c, action_run *ar);
 int compose_check_turn(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d);
 int compose_run_turn(synth_ctx *c, action_run *ar);
+/* Steps on the spot to a hips floor point and facing (radians): walks shorter than a captured step. */
+int compose_reposition(synth_ctx *c, action_run *ar, vec3 to, double facing);
 /* After a trajectory action: the held objects' hands follow the body (carry). */
 int compose_hold_layer(synth_ctx *c, action_run *ar);
 /* After all actions and the foot locking: tracks by IK, then twist layers. */

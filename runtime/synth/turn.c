@@ -9,9 +9,10 @@
 #define TURN_SWING_FRACTION 0.45 /* of a step, per foot */
 #define TURN_LEAD_S 0.1          /* the shoulders finish turning this much before the hips */
 #define TURN_MAX_FRAMES 1000000
-#define TURN_SIDE_MIN_CM 2 /* sideways share of a move from which the foot on that side leads */
-#define TURN_SHIFT_CM_PER_S 25 /* a step shifting the body further lasts longer than step_s */
-#define TURN_STRETCH_CM 0.1 /* a leg may reach this much past its start length before the hips lower */
+#define TURN_SIDE_MIN_CM 2       /* a move this far sideways leads with the foot on that side */
+#define TURN_SHIFT_CM_PER_S 25   /* a step shifting the body faster lasts longer than step_s */
+#define TURN_STRETCH_CM 0.1      /* a leg may reach this much past its start length before the hips lower */
+#define TURN_DROP_EASE 0.3       /* the hips' drop eases in and out over this much of a step */
 
 void turn_options_default(turn_options *o)
 {
@@ -45,7 +46,8 @@ static int turn_plan(double angle, double dx, double dz, double fps, const turn_
     }
     /* the small tolerance keeps 90 / 45 at 2 steps whatever the rounding of the degrees */
     double distance = hypot(dx, dz);
-    double steps = fmax(ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9), ceil(distance / o->max_step_cm - 1e-9));
+    double steps = fmax(ceil(fabs(angle) / (o->max_step_deg * GEOM_DEG) - 1e-9),
+                        ceil(distance / o->max_step_cm - 1e-9));
     if (steps < 1 && (angle != 0 || distance != 0)) steps = 1;
     /* a brisker shift would swing the feet harder than a captured walk does */
     double step_s = steps > 0 ? fmax(o->step_s, distance / steps / TURN_SHIFT_CM_PER_S) : o->step_s;
@@ -182,46 +184,53 @@ typedef struct {
 /* The feet's IK targets and plants at time u (in steps), and *need: how much
  * the hips must lower so that no leg reaches more than TURN_STRETCH_CM past
  * its start length (the body at its progress at u, not yet lowered). */
-static int turn_feet_at(const turn_stepping *pf, double u, ik_target targets[2], int planted[2], double *need,
+static int turn_feet_at(const turn_stepping *ts, double u, ik_target targets[2], int planted[2], double *need,
                         diag_sink *d)
 {
-    double progress = turn_body_yaw(u, pf->nsteps);
+    double progress = turn_body_yaw(u, ts->nsteps);
     *need = 0;
     for (int side = 0; side < 2; side++) {
-        turn_foot_phase ph = turn_foot_at(u, pf->nsteps, side == pf->leading_side);
-        int foot = pf->feet[side];
-        vec3 position = turn_path_point(&pf->path, ph.yaw, pf->g0[foot]);
-        position.y += pf->lift_cm * ph.lift;
+        turn_foot_phase ph = turn_foot_at(u, ts->nsteps, side == ts->leading_side);
+        int foot = ts->feet[side];
+        vec3 position = turn_path_point(&ts->path, ph.yaw, ts->g0[foot]);
+        position.y += ts->lift_cm * ph.lift;
         targets[side] = (ik_target){.joint = foot,
                                     .has_position = 1,
                                     .position = position,
                                     .has_orientation = 1,
-                                    .orientation = quat_mul(turn_path_rotation(&pf->path, ph.yaw), pf->r0[foot])};
+                                    .orientation = quat_mul(turn_path_rotation(&ts->path, ph.yaw), ts->r0[foot])};
         planted[side] = ph.planted;
-        vec3 hip = turn_path_point(&pf->path, progress, pf->g0[pf->hip_joints[side]]);
-        double across = hypot(position.x - hip.x, position.z - hip.z), length = pf->leg_length[side];
+        vec3 hip = turn_path_point(&ts->path, progress, ts->g0[ts->hip_joints[side]]);
+        double across = hypot(position.x - hip.x, position.z - hip.z), length = ts->leg_length[side];
         if (across >= length) return diag_error(d, NULL, 0, 0, "turn: a step is too long for the legs");
         *need = fmax(*need, hip.y - position.y - sqrt(length * length - across * across) - TURN_STRETCH_CM);
     }
     return 0;
 }
 
-/* The hips' drop over step k is peak * turn_bump(u - k): the least peak
- * that covers every frame's need in the step (the spread feet need most
- * around double support, nothing at the step's ends, where the feet are
- * together), so the height is C2 and still at the step boundaries. */
-static int turn_step_drop(const turn_stepping *pf, int k, double *peak, diag_sink *d)
+/* Shape of the hips' drop over a step, t in [0, 1]: a smootherstep up over
+ * TURN_DROP_EASE, flat, and down again, so the height is C2 and at rest at
+ * the step boundaries, where the feet are together and need nothing. */
+static double turn_drop_shape(double t)
+{
+    return ik_blend_weight(fmin(t, 1 - t) / TURN_DROP_EASE);
+}
+
+/* The hips' drop over step k is peak * turn_drop_shape(u - k): the least
+ * peak that covers every frame's need in the step (the spread feet need most
+ * around double support). */
+static int turn_step_drop(const turn_stepping *ts, int k, double *peak, diag_sink *d)
 {
     *peak = 0;
-    double frames_per_step = (pf->nframes - 1.0) / pf->nsteps;
+    double frames_per_step = (ts->nframes - 1.0) / ts->nsteps;
     int first = (int)ceil(k * frames_per_step), last = (int)floor((k + 1) * frames_per_step);
     for (int f = first; f <= last; f++) {
-        double u = pf->nsteps * (double)f / (pf->nframes - 1), t = u - k, need;
+        double u = ts->nsteps * (double)f / (ts->nframes - 1), t = u - k, need;
         ik_target targets[2];
         int planted[2];
         if (t <= 0 || t >= 1) continue;
-        if (turn_feet_at(pf, u, targets, planted, &need, d) != 0) return -1;
-        if (need > 0) *peak = fmax(*peak, need / turn_bump(t));
+        if (turn_feet_at(ts, u, targets, planted, &need, d) != 0) return -1;
+        if (need > 0) *peak = fmax(*peak, need / turn_drop_shape(t));
     }
     return 0;
 }
@@ -253,11 +262,11 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
     static const char *const leg_names[2][3] = {{"UpperLeg_L", "LowerLeg_L", "Foot_L"},
                                                 {"UpperLeg_R", "LowerLeg_R", "Foot_R"}};
     ik_chain legs[2];
-    turn_stepping pf = {.nsteps = nsteps, .nframes = nframes, .lift_cm = o->lift_cm};
+    turn_stepping ts = {.nsteps = nsteps, .nframes = nframes, .lift_cm = o->lift_cm};
     for (int side = 0; side < 2; side++) {
         if (ik_chain_named(rig, leg_names[side], 3, &legs[side], d) != 0) return -1;
-        pf.hip_joints[side] = skel_find(s, leg_names[side][0]);
-        pf.feet[side] = skel_find(s, leg_names[side][2]);
+        ts.hip_joints[side] = skel_find(s, leg_names[side][0]);
+        ts.feet[side] = skel_find(s, leg_names[side][2]);
     }
     /* the upper body's lead is shared by the spine joints the skeleton has */
     int spine[2] = {skel_find(s, "Spine"), skel_find(s, "Chest")}, nspine = (spine[0] >= 0) + (spine[1] >= 0);
@@ -265,12 +274,13 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
     vec3 g0[SKEL_MAX_JOINTS];
     quat r0[SKEL_MAX_JOINTS], grot[SKEL_MAX_JOINTS];
     fk_pose(s, trans0, rot0, g0, r0);
-    pf.g0 = g0;
-    pf.r0 = r0;
-    for (int side = 0; side < 2; side++) pf.leg_length[side] = vec3_dist(g0[pf.hip_joints[side]], g0[pf.feet[side]]);
-    pf.leading_side = turn_leading_side(angle_rad, dx, dz, g0[pf.hip_joints[IK_SIDE_LEFT]], g0[pf.hip_joints[IK_SIDE_RIGHT]]);
+    ts.g0 = g0;
+    ts.r0 = r0;
+    for (int side = 0; side < 2; side++) ts.leg_length[side] = vec3_dist(g0[ts.hip_joints[side]], g0[ts.feet[side]]);
+    ts.leading_side =
+        turn_leading_side(angle_rad, dx, dz, g0[ts.hip_joints[IK_SIDE_LEFT]], g0[ts.hip_joints[IK_SIDE_RIGHT]]);
     /* rotations about Y through the pivot: its height is moot */
-    pf.path = (turn_path){.pivot = g0[hips],
+    ts.path = (turn_path){.pivot = g0[hips],
                           .step_shift = nsteps ? vec3_make(dx / nsteps, 0, dz / nsteps) : vec3_zero(),
                           .step_yaw = nsteps ? angle_rad / nsteps : 0};
     /* the upper body runs the hips' yaw profile compressed so that it ends
@@ -290,16 +300,16 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
         memcpy(trans, trans0, sizeof(vec3) * nj);
         memcpy(rot, rot0, sizeof(quat) * nj);
         double u = nsteps * (double)f / (nframes - 1), progress = turn_body_yaw(u, nsteps);
-        trans[0] = turn_path_point(&pf.path, progress, trans0[0]);
-        rot[0] = quat_normalize(quat_mul(turn_path_rotation(&pf.path, progress), rot0[0]));
+        trans[0] = turn_path_point(&ts.path, progress, trans0[0]);
+        rot[0] = quat_normalize(quat_mul(turn_path_rotation(&ts.path, progress), rot0[0]));
         if (nsteps > 0) {
             int k = u < nsteps ? (int)floor(u) : nsteps - 1;
-            if (k != drop_step && turn_step_drop(&pf, k, &drop_peak, d) != 0) return -1;
+            if (k != drop_step && turn_step_drop(&ts, k, &drop_peak, d) != 0) return -1;
             drop_step = k;
-            trans[0].y -= drop_peak * turn_bump(u - k);
+            trans[0].y -= drop_peak * turn_drop_shape(u - k);
         }
-        if (nspine > 0 && pf.path.step_yaw != 0) {
-            double lead = pf.path.step_yaw * (turn_body_yaw(u * upper_speed, nsteps) - progress) / nspine;
+        if (nspine > 0 && ts.path.step_yaw != 0) {
+            double lead = ts.path.step_yaw * (turn_body_yaw(u * upper_speed, nsteps) - progress) / nspine;
             fk_pose(s, trans, rot, NULL, grot);
             for (int i = 0; i < 2; i++) {
                 int j = spine[i], p = j >= 0 ? s->joints[j].parent : -1;
@@ -313,7 +323,7 @@ int turn_compose_move(const ik_rig *rig, const vec3 *trans0, const quat *rot0, d
         ik_target targets[2];
         int planted[2];
         double need;
-        if (turn_feet_at(&pf, u, targets, planted, &need, d) != 0) return -1;
+        if (turn_feet_at(&ts, u, targets, planted, &need, d) != 0) return -1;
         for (int side = 0; side < 2; side++) {
             if (ik_solve_pose(rig, &legs[side], &targets[side], 1, &ik_opt, trans, rot, NULL, d) != 0) return -1;
             if (contact[side]) contact[side][f] = (unsigned char)planted[side];

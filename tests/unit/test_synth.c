@@ -181,8 +181,10 @@ static void test_pick_reaches_hand_target(void **state)
     int found = 0;
     for (size_t i = 0; i < a->nlabels; i++) found |= strcmp(a->labels[i].label, "contact") == 0;
     assert_true(found);
-    /* captured reach, composed grasp, captured retrieve */
-    assert_int_equal(a->nprims, 3);
+    /* captured reach, composed grasp, captured retrieve (and, the plan ending there, steps back to the stance
+     * when the retrieve did not bring the worker back) */
+    assert_true(a->nprims == 3 || (a->nprims == 4 && strcmp(a->prims[3].name, "stepBack") == 0 &&
+                                   a->prims[3].origin == SIDECAR_COMPOSED));
     assert_string_equal(a->prims[0].name, "pickRight_reach");
     assert_int_equal(a->prims[0].origin, SIDECAR_CAPTURED);
     assert_string_equal(a->prims[1].name, "grasp");

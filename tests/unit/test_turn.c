@@ -71,7 +71,7 @@ typedef struct {
     double yaw_accel_ratio;     /* largest frame-to-frame change of speed, in units of one step's share / T^2 */
     double end_speed_ratio;     /* speed (also the shoulders' yaw) on the first and last frame, / the mean speed */
     double boundary_speed_ratio; /* speed between steps, slowest, / the mean speed (1 without inner steps) */
-    double lead_deg;            /* shoulders ahead of the hips in the turn's direction, largest */
+    double lead_deg;            /* shoulders ahead of the hips in the turn's direction (either way without one), largest */
     double final_err_cm;        /* last frame vs the start pose turned, largest joint distance */
     double ms_per_frame;
     int first_side;             /* the foot that lifts first: 0 left, 1 right */
@@ -313,7 +313,10 @@ static void check_move(double angle_deg, double forward_cm, double left_cm, int 
     if (r.facing_err_deg > 1.0) fail_msg("facing off by %.3f deg", r.facing_err_deg);
     if (r.hips_end_cm > 1.0) fail_msg("hips' floor point ends %.3f cm from start + (dx, dz)", r.hips_end_cm);
     if (r.hips_drift_cm > 3.0) fail_msg("hips drift %.3f cm off their floor path", r.hips_drift_cm);
-    if (r.hips_drop_cm > 3.0) fail_msg("hips lower by %.2f cm", r.hips_drop_cm);
+    /* the hips lower only as the feet's spread needs: a few mm on a turn, about
+     * 1.5 cm per 10 cm of step (3.2 cm for 22.5 cm on this stance) */
+    double drop_max = 0.5 + 0.15 * hypot(forward_cm, left_cm) / r.nsteps;
+    if (r.hips_drop_cm > drop_max) fail_msg("hips lower by %.2f cm, more than %.2f", r.hips_drop_cm, drop_max);
     if (r.slide_cm > 0.3) fail_msg("planted foot slides %.4f cm", r.slide_cm);
     if (r.slide_deg > 0.5) fail_msg("planted foot turns %.4f deg", r.slide_deg);
     if (r.lift_min < 0.5 * o.lift_cm || r.lift_max > 1.5 * o.lift_cm)
