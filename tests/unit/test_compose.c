@@ -1,6 +1,6 @@
 /* test_compose.c — every elementary action the capture does not cover, composed
- * (issue: pick/place with either or both hands at any height, insert, screw,
- * transfer, look at, turn in place, carry), on a small model trained here
+ * (pick/place with either or both hands at any height, insert, screw,
+ * transfer, look at, turn in place, carry, walks shorter than a step), on a small model trained here
  * from real capture (Bandai-Namco walks, HDM05 high grabs and floor deposits:
  * right hand only).  Every check is forward kinematics of the BVH as written
  * and read back, at the frames the sidecar names. */
@@ -339,6 +339,24 @@ static void test_carry_both_hands_keeps_the_object(void **state)
     result_free(&r);
 }
 
+/* A walk shorter than any captured step: stepped on the spot, ending on the path's end and facing. */
+static void test_short_walk_steps_on_the_spot(void **state)
+{
+    (void)state;
+    const char *json = HEADER "{\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\","
+                              "\"points\": [[0, null, 0], [-18, null, 12]], \"end_facing_deg\": 30}]}]}";
+    result r;
+    synth_json(json, &r);
+    const sidecar_action *a = &r.sc.actions[0];
+    vec3 h = joint_at(&r, a->last, "Hips");
+    double off = hypot(h.x + 18, h.z - 12);
+    printf("short walk: hips end %.2f cm from the target, %s\n", off, a->prims[0].name);
+    assert_true(off < 3.0);
+    assert_int_equal(a->prims[0].origin, SIDECAR_COMPOSED);
+    assert_true(fabs(a->constraints[0].facing_error_deg) < 3.0);
+    result_free(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -350,6 +368,7 @@ int main(void)
         cmocka_unit_test(test_look_at_turns_the_head),
         cmocka_unit_test(test_turn_in_place),
         cmocka_unit_test(test_carry_both_hands_keeps_the_object),
+        cmocka_unit_test(test_short_walk_steps_on_the_spot),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
