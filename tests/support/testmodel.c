@@ -5,6 +5,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "runtime/synth/model_store.h"
 #include "tests/support/testutil.h"
 
 #define BANDAI "bandai-namco-research-motiondataset/dataset-2/"
@@ -60,6 +61,24 @@ int test_train_model(const char *manifest, const char *model_path, int threads, 
     diag_sink_init(&d);
     train_options o = {NULL, NULL, threads};
     int rc = train_model_file(manifest, NULL, model_path, &o, rep, &d);
+    diag_print(&d, stderr);
+    diag_sink_free(&d);
+    return rc;
+}
+
+int test_small_model(const char *name, int seed, const char *extra_actions, const char *extra_sources, motion_model *m,
+                     const char **model_file)
+{
+    char file[256];
+    snprintf(file, sizeof file, "%s.train", name);
+    const char *mf = test_tmp_path(file);
+    test_write_small_manifest(mf, 2, seed, extra_actions, extra_sources);
+    snprintf(file, sizeof file, "%s.model", name);
+    *model_file = test_tmp_path(file);
+    int rc = test_train_model(mf, *model_file, 2, NULL);
+    diag_sink d;
+    diag_sink_init(&d);
+    if (!rc) rc = model_load(*model_file, m, &d);
     diag_print(&d, stderr);
     diag_sink_free(&d);
     return rc;

@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "runtime/offline/train.h"
+#include "runtime/synth/model.h"
 
 /* Absolute data root (MOCAP_DIR) and HDM05 → Bandai map: manifests live in the temporary directory. */
 void test_manifest_paths(char *root, size_t rootlen, char *map, size_t maplen);
@@ -20,5 +21,11 @@ int test_write_small_manifest(const char *path, int gmm_kmax, int seed, const ch
 /* Trains manifest into model_path with the given worker threads, printing the diagnostics;
  * rep (may be NULL) receives the report. Returns train_model_file's result. */
 int test_train_model(const char *manifest, const char *model_path, int threads, train_report *rep);
+
+/* Writes the small manifest (name.train in the temporary directory, seed, extras as for
+ * test_write_small_manifest), trains it into name.model there and loads it into *m; *model_file
+ * receives its path.  Returns 0 or non-zero with the diagnostics printed (for a group setup). */
+int test_small_model(const char *name, int seed, const char *extra_actions, const char *extra_sources, motion_model *m,
+                     const char **model_file);
 
 #endif

@@ -33,16 +33,7 @@ static int setup(void **state)
     char root[4096], map[4096], extra[8192];
     test_manifest_paths(root, sizeof root, map, sizeof map);
     snprintf(extra, sizeof extra, place_sources, map);
-    const char *mf = test_tmp_path("compose.train");
-    test_write_small_manifest(mf, 2, 5, "action place reach\n", extra);
-    model_file = test_tmp_path("compose.model");
-    int rc = test_train_model(mf, model_file, 2, NULL);
-    diag_sink d;
-    diag_sink_init(&d);
-    if (!rc) rc = model_load(model_file, &model, &d);
-    diag_print(&d, stderr);
-    diag_sink_free(&d);
-    return rc;
+    return test_small_model("compose", 5, "action place reach\n", extra, &model, &model_file);
 }
 
 static int teardown(void **state)

@@ -1,6 +1,7 @@
 /* Joint-limited IK on real Bandai-Namco poses: hand targets at low, table and
  * high heights, unreachable targets, orientation and look-at targets, speed,
  * and IK editing of a walking clip with smooth blends. */
+#include "tests/support/testrig.h"
 #include "tests/support/testutil.h"
 
 #include <stdio.h>
@@ -14,35 +15,7 @@
 #define STAND "bandai-namco-research-motiondataset/dataset-2/dataset-2_raise-up-right-hand_normal_001.bvh"
 #define WALK "bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh"
 
-typedef struct {
-    skeleton s;
-    motion m;
-    ik_rig rig;
-    diag_sink d;
-} fixture;
-
-static void load(fixture *fx, const char *rel)
-{
-    diag_sink_init(&fx->d);
-    assert_int_equal(bvh_read_file(test_mocap_path(rel), &fx->s, &fx->m, &fx->d), 0);
-    /* frame 0 of a Bandai-Namco clip: relaxed standing, arms hanging */
-    assert_int_equal(ik_rig_init(&fx->rig, &fx->s, motion_trans(&fx->m, 0), motion_rot(&fx->m, 0), &fx->d), 0);
-}
-
-static void unload(fixture *fx)
-{
-    ik_rig_free(&fx->rig);
-    motion_free(&fx->m);
-    skel_free(&fx->s);
-    diag_sink_free(&fx->d);
-}
-
-static int joint(const fixture *fx, const char *name)
-{
-    int j = skel_find(&fx->s, name);
-    assert_true(j >= 0);
-    return j;
-}
+typedef test_rig fixture;
 
 /* Every chain coordinate inside its range (or not beyond the input where the input was outside). */
 static void assert_within_limits(const fixture *fx, const ik_chain *c, const quat *before, const quat *after)
@@ -77,7 +50,7 @@ static reach_result reach_from(fixture *fx, const vec3 *trans, const quat *start
                                double height, double forward)
 {
     const char *names[2][3] = {{"UpperArm_L", "LowerArm_L", "Hand_L"}, {"UpperArm_R", "LowerArm_R", "Hand_R"}};
-    int ua = joint(fx, names[side][0]), la = joint(fx, names[side][1]), hand = joint(fx, names[side][2]);
+    int ua = test_rig_joint(fx, names[side][0]), la = test_rig_joint(fx, names[side][1]), hand = test_rig_joint(fx, names[side][2]);
     int nj = fx->s.njoints;
     vec3 g[SKEL_MAX_JOINTS];
     quat *pose = malloc(sizeof(quat) * nj), *before = malloc(sizeof(quat) * nj);
@@ -117,14 +90,14 @@ static reach_result reach(fixture *fx, ik_side side, int with_spine, double heig
 static double arm_length(fixture *fx, ik_side side)
 {
     const char *la = side == IK_SIDE_LEFT ? "LowerArm_L" : "LowerArm_R", *h = side == IK_SIDE_LEFT ? "Hand_L" : "Hand_R";
-    return vec3_len(fx->s.joints[joint(fx, la)].offset) + vec3_len(fx->s.joints[joint(fx, h)].offset);
+    return vec3_len(fx->s.joints[test_rig_joint(fx, la)].offset) + vec3_len(fx->s.joints[test_rig_joint(fx, h)].offset);
 }
 
 static void test_reach_heights(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, STAND);
+    test_rig_load(&fx, STAND);
     double L = arm_length(&fx, IK_SIDE_RIGHT);
     assert_true(L > 40 && L < 55);
     for (int side = IK_SIDE_LEFT; side <= IK_SIDE_RIGHT; side++) {
@@ -138,14 +111,14 @@ static void test_reach_heights(void **state)
         printf("reach %s: high %.4f cm (%d it), table %.4f cm (%d it)\n", side == IK_SIDE_LEFT ? "left" : "right",
                high.error, high.rep.iterations, table.error, table.rep.iterations);
     }
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 static void test_unreachable_low_target_closest_pose(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, STAND);
+    test_rig_load(&fx, STAND);
     double L = arm_length(&fx, IK_SIDE_RIGHT);
     /* 30 cm above the floor while standing: out of reach even with the spine bent to its limit */
     reach_result low = reach(&fx, IK_SIDE_RIGHT, 1, 30, 20);
@@ -154,7 +127,7 @@ static void test_unreachable_low_target_closest_pose(void **state)
     assert_true(low.bend < 2.0);
     assert_true(low.error < low.shoulder_dist - L + 0.5);
     assert_true(low.rep.joints_at_limit >= 1);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 /* A squat made by the IK itself (hips 40 cm lower, feet kept where they
@@ -163,8 +136,8 @@ static void test_low_target_from_squat(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, STAND);
-    int nj = fx.s.njoints, hips = joint(&fx, "Hips"), feet[2] = {joint(&fx, "Foot_L"), joint(&fx, "Foot_R")};
+    test_rig_load(&fx, STAND);
+    int nj = fx.s.njoints, hips = test_rig_joint(&fx, "Hips"), feet[2] = {test_rig_joint(&fx, "Foot_L"), test_rig_joint(&fx, "Foot_R")};
     vec3 *trans = malloc(sizeof(vec3) * nj);
     quat *pose = malloc(sizeof(quat) * nj);
     memcpy(trans, motion_trans(&fx.m, 0), sizeof(vec3) * nj);
@@ -190,15 +163,15 @@ static void test_low_target_from_squat(void **state)
     printf("reach low from a squat: feet %.4f cm, hand %.4f cm (%d it)\n", rep.position_error, low.error, low.rep.iterations);
     free(trans);
     free(pose);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 static void test_orientation_and_look_at(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, STAND);
-    int nj = fx.s.njoints, hand = joint(&fx, "Hand_R"), head = joint(&fx, "Head");
+    test_rig_load(&fx, STAND);
+    int nj = fx.s.njoints, hand = test_rig_joint(&fx, "Hand_R"), head = test_rig_joint(&fx, "Head");
     vec3 g[SKEL_MAX_JOINTS];
     quat gr[SKEL_MAX_JOINTS];
     quat *pose = malloc(sizeof(quat) * nj), *before = malloc(sizeof(quat) * nj);
@@ -207,7 +180,7 @@ static void test_orientation_and_look_at(void **state)
     fk_pose(&fx.s, motion_trans(&fx.m, 0), pose, g, gr);
 
     /* hand forward and up a bit, turned 40 degrees about the forearm */
-    vec3 forearm = vec3_norm(vec3_sub(g[hand], g[joint(&fx, "LowerArm_R")]));
+    vec3 forearm = vec3_norm(vec3_sub(g[hand], g[test_rig_joint(&fx, "LowerArm_R")]));
     ik_target t = {.joint = hand, .has_position = 1, .position = vec3_add(g[hand], vec3_make(0, 15, 0)),
                    .has_orientation = 1, .orientation = quat_mul(quat_from_axis_angle(forearm, 40 * GEOM_DEG), gr[hand])};
     t.position = vec3_add(t.position, vec3_scale(fx.rig.forward, 15));
@@ -241,25 +214,25 @@ static void test_orientation_and_look_at(void **state)
     assert_true(rep.joints_at_limit >= 2); /* neck and head twist */
     free(pose);
     free(before);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 static void test_rejects_bad_targets(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, STAND);
+    test_rig_load(&fx, STAND);
     ik_chain arm;
     assert_int_equal(ik_chain_arm(&fx.rig, IK_SIDE_RIGHT, 0, &arm, &fx.d), 0);
     quat *pose = malloc(sizeof(quat) * fx.s.njoints);
     memcpy(pose, motion_rot(&fx.m, 0), sizeof(quat) * fx.s.njoints);
-    ik_target t = {.joint = joint(&fx, "Hand_R"), .has_position = 1, .position = vec3_make(NAN, 0, 0)};
+    ik_target t = {.joint = test_rig_joint(&fx, "Hand_R"), .has_position = 1, .position = vec3_make(NAN, 0, 0)};
     assert_int_equal(ik_solve_pose(&fx.rig, &arm, &t, 1, NULL, motion_trans(&fx.m, 0), pose, NULL, &fx.d), -1);
     t.has_position = 0;
     assert_int_equal(ik_solve_pose(&fx.rig, &arm, &t, 1, NULL, motion_trans(&fx.m, 0), pose, NULL, &fx.d), -1);
     t.joint = 999;
     assert_int_equal(ik_solve_pose(&fx.rig, &arm, &t, 1, NULL, motion_trans(&fx.m, 0), pose, NULL, &fx.d), -1);
-    t.joint = joint(&fx, "Hand_R");
+    t.joint = test_rig_joint(&fx, "Hand_R");
     t.has_position = 1;
     t.position = vec3_make(0, 100, 0);
     ik_chain twice = arm;
@@ -270,7 +243,7 @@ static void test_rejects_bad_targets(void **state)
     assert_memory_equal(pose, motion_rot(&fx.m, 0), sizeof(quat) * fx.s.njoints);
     assert_int_equal(fx.d.errors, 5);
     free(pose);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 /* CPU time of this thread: less disturbed by other load than wall time. */
@@ -287,8 +260,8 @@ static void test_speed_per_frame(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, WALK);
-    int hand = joint(&fx, "Hand_R"), upper = joint(&fx, "UpperArm_R"), nj = fx.s.njoints;
+    test_rig_load(&fx, WALK);
+    int hand = test_rig_joint(&fx, "Hand_R"), upper = test_rig_joint(&fx, "UpperArm_R"), nj = fx.s.njoints;
     ik_chain arm;
     assert_int_equal(ik_chain_arm(&fx.rig, IK_SIDE_RIGHT, 0, &arm, &fx.d), 0);
     quat *pose = malloc(sizeof(quat) * nj);
@@ -313,7 +286,7 @@ static void test_speed_per_frame(void **state)
     assert_true(worst < 1.0);
     assert_true(per_frame_ms < 20.0); /* generous for sanitizer builds; bench_ik gives the optimised figure */
     free(pose);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 /* Largest second difference of a joint's global position over frames [a, b]. */
@@ -337,7 +310,7 @@ static double max_accel(const fixture *fx, const motion *m, int j, int a, int b)
  * (cm per frame). */
 static double edit_walk(fixture *fx, int blend, motion *edited, double *reach, double *speed)
 {
-    int hand = joint(fx, "Hand_R");
+    int hand = test_rig_joint(fx, "Hand_R");
     assert_int_equal(motion_copy(edited, &fx->m), 0);
     vec3 g[SKEL_MAX_JOINTS];
     int key = fx->m.nframes / 2;
@@ -369,8 +342,8 @@ static void test_edit_clip_blends_smoothly(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx, WALK);
-    int hand = joint(&fx, "Hand_R"), nf = fx.m.nframes, key = nf / 2;
+    test_rig_load(&fx, WALK);
+    int hand = test_rig_joint(&fx, "Hand_R"), nf = fx.m.nframes, key = nf / 2;
     int blend = 15; /* 0.5 s at 30 fps */
     motion edited;
     double reach, speed;
@@ -394,7 +367,7 @@ static void test_edit_clip_blends_smoothly(void **state)
     assert_true(max_accel(&fx, &hard, hand, 1, nf - 2) > bound);
     motion_free(&hard);
     motion_free(&edited);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 int main(void)

@@ -24,16 +24,7 @@ static const char *model_file;
 static int setup(void **state)
 {
     (void)state;
-    const char *mf = test_tmp_path("synth.train");
-    test_write_small_manifest(mf, 2, 3, NULL, NULL);
-    model_file = test_tmp_path("synth.model");
-    int rc = test_train_model(mf, model_file, 2, NULL);
-    diag_sink d;
-    diag_sink_init(&d);
-    if (!rc) rc = model_load(model_file, &model, &d);
-    diag_print(&d, stderr);
-    diag_sink_free(&d);
-    return rc;
+    return test_small_model("synth", 3, NULL, NULL, &model, &model_file);
 }
 
 static int teardown(void **state)

@@ -4,6 +4,7 @@
  * sliding, swing clearance, smoothness (no acceleration spikes), leg joint
  * limits, the last frame being the start pose turned and shifted, the leading
  * foot, frame counts and errors on bad input. */
+#include "tests/support/testrig.h"
 #include "tests/support/testutil.h"
 
 #include <stdio.h>
@@ -19,34 +20,7 @@
 #define WALK "bandai-namco-research-motiondataset/dataset-2/dataset-2_walk_normal_001.bvh"
 #define STAND "bandai-namco-research-motiondataset/dataset-2/dataset-2_raise-up-right-hand_normal_001.bvh"
 
-typedef struct {
-    skeleton s;
-    motion m;
-    ik_rig rig;
-    diag_sink d;
-} fixture;
-
-static void load(fixture *fx)
-{
-    diag_sink_init(&fx->d);
-    assert_int_equal(bvh_read_file(test_mocap_path(STAND), &fx->s, &fx->m, &fx->d), 0);
-    assert_int_equal(ik_rig_init(&fx->rig, &fx->s, motion_trans(&fx->m, 0), motion_rot(&fx->m, 0), &fx->d), 0);
-}
-
-static void unload(fixture *fx)
-{
-    ik_rig_free(&fx->rig);
-    motion_free(&fx->m);
-    skel_free(&fx->s);
-    diag_sink_free(&fx->d);
-}
-
-static int joint(const fixture *fx, const char *name)
-{
-    int j = skel_find(&fx->s, name);
-    assert_true(j >= 0);
-    return j;
-}
+typedef test_rig fixture;
 
 static double wrap_angle(double a) { return atan2(sin(a), cos(a)); }
 
@@ -100,7 +74,7 @@ static void assert_legs_within_limits(const fixture *fx, const quat *start, cons
 {
     static const char *const names[] = {"UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperLeg_R", "LowerLeg_R", "Foot_R"};
     for (int k = 0; k < 6; k++) {
-        int j = joint(fx, names[k]);
+        int j = test_rig_joint(fx, names[k]);
         vec3 in = ik_joint_coords(&fx->rig, j, start[j]), out = ik_joint_coords(&fx->rig, j, pose[j]);
         for (int i = 0; i < 3; i++) {
             double lo = fmin(fx->rig.joints[j].lo[i], vec3_get(in, i));
@@ -162,9 +136,9 @@ static turn_result run_move(fixture *fx, const vec3 *trans0, const quat *rot0, d
     quat *gr = malloc(sizeof(quat) * nj * r.nframes);
     for (int f = 0; f < r.nframes; f++) fk_frame(&fx->s, &out, f, g + (size_t)f * nj, gr + (size_t)f * nj);
     const vec3 *g0 = g, *gl = g + (size_t)(r.nframes - 1) * nj;
-    int hips = joint(fx, "Hips"), ul = joint(fx, "UpperLeg_L"), ur = joint(fx, "UpperLeg_R");
-    int al = joint(fx, "UpperArm_L"), ar = joint(fx, "UpperArm_R");
-    int foot[2] = {joint(fx, "Foot_L"), joint(fx, "Foot_R")}, toes[2] = {joint(fx, "Toes_L"), joint(fx, "Toes_R")};
+    int hips = test_rig_joint(fx, "Hips"), ul = test_rig_joint(fx, "UpperLeg_L"), ur = test_rig_joint(fx, "UpperLeg_R");
+    int al = test_rig_joint(fx, "UpperArm_L"), ar = test_rig_joint(fx, "UpperArm_R");
+    int foot[2] = {test_rig_joint(fx, "Foot_L"), test_rig_joint(fx, "Foot_R")}, toes[2] = {test_rig_joint(fx, "Toes_L"), test_rig_joint(fx, "Toes_R")};
 
     /* frame 0 is the start pose */
     vec3 gs[SKEL_MAX_JOINTS];
@@ -292,7 +266,7 @@ static void walk_accel(double out[2])
 static void check_move(double angle_deg, double forward_cm, double left_cm, int synthetic_start, int lead_side)
 {
     fixture fx;
-    load(&fx);
+    test_rig_load(&fx, STAND);
     int nj = fx.s.njoints;
     vec3 *trans = malloc(sizeof(vec3) * nj);
     quat *rot = malloc(sizeof(quat) * nj);
@@ -307,7 +281,7 @@ static void check_move(double angle_deg, double forward_cm, double left_cm, int 
     turn_options_default(&o);
     vec3 gs[SKEL_MAX_JOINTS];
     fk_pose(&fx.s, trans, rot, gs, NULL);
-    double facing = facing_of(gs, joint(&fx, "UpperLeg_L"), joint(&fx, "UpperLeg_R"));
+    double facing = facing_of(gs, test_rig_joint(&fx, "UpperLeg_L"), test_rig_joint(&fx, "UpperLeg_R"));
     double dx = forward_cm * sin(facing) + left_cm * cos(facing), dz = forward_cm * cos(facing) - left_cm * sin(facing);
     turn_result r = run_move(&fx, trans, rot, angle_deg, dx, dz, &o);
     if (r.facing_err_deg > 1.0) fail_msg("facing off by %.3f deg", r.facing_err_deg);
@@ -338,7 +312,7 @@ static void check_move(double angle_deg, double forward_cm, double left_cm, int 
     if (r.first_side != lead_side) fail_msg("the %s foot steps first", r.first_side ? "right" : "left");
     free(trans);
     free(rot);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 static void test_turn_left_90(void **state) { (void)state; check_move(90, 0, 0, 0, 0); }
@@ -387,7 +361,7 @@ static void test_bad_inputs(void **state)
 {
     (void)state;
     fixture fx;
-    load(&fx);
+    test_rig_load(&fx, STAND);
     turn_options o;
     turn_options_default(&o);
     assert_int_equal(turn_nframes(NAN, 30, &o), -1);
@@ -456,7 +430,7 @@ static void test_bad_inputs(void **state)
     assert_int_equal(turn_compose_move(&fx.rig, trans, rot, GEOM_PI / 2, 0, 0, 30, NULL, &out, NULL, NULL, &d), 0);
     diag_sink_free(&d);
     motion_free(&out);
-    unload(&fx);
+    test_rig_unload(&fx);
 }
 
 int main(void)
