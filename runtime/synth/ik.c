@@ -506,6 +506,7 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
         so.max_iterations = o.max_iterations;
         so.function_tolerance = 1e-9;
         so.parameter_tolerance = 1e-9;
+        so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small dense problems: the regulariser keeps them well conditioned */
         ik_report rep = {0};
         if (block >= 0 && solver_set_block_bounds(sp, block, lo, hi) == 0 && solver_add_residual(sp, &res) >= 0) {
             double worst = HUGE_VAL, kept[3 * IK_MAX_CHAIN];
