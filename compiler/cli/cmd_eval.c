@@ -2,10 +2,11 @@
 #include <stdio.h>
 
 #include "compiler/cli/cli.h"
+#include "runtime/synth/model_store.h"
 #include "runtime/synth/motion_eval.h"
 
 static const char usage[] =
-    "usage: motionc eval MOTION.bvh [--sidecar OUT.json] [--limits-ref STAND.bvh] [--json]\n"
+    "usage: motionc eval MOTION.bvh [--sidecar OUT.json] [--model MODEL] [--limits-ref STAND.bvh] [--json]\n"
     "Quality figures measured on the motion by forward kinematics (cm, s):\n"
     "  planted-foot slide per foot joint (cm/s), lowest foot point vs the floor y=0\n"
     "  (max penetration, median float), joint accelerations (max, 99th percentile,\n"
@@ -13,6 +14,8 @@ static const char usage[] =
     "  the synthesis sidecar also each action's frames and duration and every\n"
     "  constraint's error.\n"
     "  --sidecar FILE  the JSON sidecar `motionc synth` wrote beside the BVH\n"
+    "  --model MODEL   with the sidecar: judge each seam against the model's own\n"
+    "                  accelerations of the two primitives it joins (decoded samples)\n"
     "  --limits-ref F  standing pose (frame 0 of F) the joint limits are relative to;\n"
     "                  default: the motion's own frame 0\n"
     "  --json          print the figures as JSON\n";
@@ -41,15 +44,17 @@ static int add_limits(meval_report *r, const char *file, const skeleton *s, cons
 
 int cmd_eval(int argc, char **argv)
 {
-    const char *file, *sidecar_path = NULL, *ref_path = NULL;
+    const char *file, *sidecar_path = NULL, *ref_path = NULL, *model_path = NULL;
     int json = 0, nfiles, status;
     const cli_option options[] = {
         {"--sidecar", CLI_STRING, &sidecar_path, 0, 0},
+        {"--model", CLI_STRING, &model_path, 0, 0},
         {"--limits-ref", CLI_STRING, &ref_path, 0, 0},
         {"--json", CLI_FLAG, &json, 0, 0},
     };
-    if (cli_parse_args(argc, argv, usage, options, 3, &file, 1, &nfiles, &status)) return status;
+    if (cli_parse_args(argc, argv, usage, options, 4, &file, 1, &nfiles, &status)) return status;
     if (!nfiles) return cli_usage_error(usage, "no input file");
+    if (model_path && !sidecar_path) return cli_usage_error(usage, "--model needs --sidecar (the seams are its joins)");
 
     diag_sink d;
     diag_sink_init(&d);
@@ -60,7 +65,16 @@ int cmd_eval(int argc, char **argv)
     int rc = CLI_INPUT_ERROR;
     if (cli_load_motion_sidecar(file, sidecar_path, &s, &m, &sc, &d) == 0) {
         if (meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
-            if (add_limits(&r, file, &s, &m, ref_path, &d) == 0) {
+            int ok = add_limits(&r, file, &s, &m, ref_path, &d) == 0;
+            if (ok && model_path) {
+                motion_model model;
+                ok = model_load(model_path, &model, &d) == 0;
+                if (ok) {
+                    ok = meval_model_seams(&r, &model, model_path, &s, &sc, &d) == 0;
+                    model_free(&model);
+                }
+            }
+            if (ok) {
                 if (json) meval_print_json(stdout, &r);
                 else meval_print_text(stdout, &r);
                 rc = CLI_OK;

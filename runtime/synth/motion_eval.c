@@ -6,6 +6,7 @@
 
 #include "runtime/core/body.h"
 #include "runtime/core/json_out.h"
+#include "runtime/core/rng.h"
 #include "runtime/synth/ik.h"
 
 static int cmp_double(const void *a, const void *b)
@@ -165,12 +166,101 @@ static int eval_seams(meval_report *r, const sidecar *sc)
             if (first || !r->njoints_acc || f < 0 || f >= r->nframes) continue;
             meval_seam *sm = &r->seams[r->nseams++];
             sm->frame = f;
+            sm->model_cm_s2 = sm->vs_model = NAN;
             for (int g = f - 1; g <= f + 1; g++)
                 if (g >= 0 && g < r->nframes) sm->acc_cm_s2 = fmax(sm->acc_cm_s2, r->frame_acc[g]);
             sm->deviations = (sm->acc_cm_s2 - r->frame_acc_median) / r->frame_acc_sigma;
             if (isnan(r->max_seam_deviations) || sm->deviations > r->max_seam_deviations)
                 r->max_seam_deviations = sm->deviations;
         }
+    return 0;
+}
+
+/* The largest frame acceleration (cm/s^2) of a model primitive's decoded
+ * samples, or NAN when it cannot be decoded. */
+static double model_prim_acc(const motion_model *m, model_decoder *dec, int prim, motion *buf, vec3 *pos)
+{
+    const model_primitive *p = &m->prims[prim];
+    int dim = model_latent_dim(p);
+    const gmm *g = &p->density;
+    double *x = malloc((size_t)dim * sizeof *x), best = NAN, fps2 = m->fps * m->fps;
+    if (!x) return NAN;
+    rng rg;
+    rng_seed_stream(&rg, 1, (uint64_t)prim);
+    int nj = m->skel.njoints;
+    for (int k = 0; k < g->k + MEVAL_MODEL_SAMPLES; k++) {
+        int comp;
+        if (k < g->k) memcpy(x, g->means + (size_t)k * dim, (size_t)dim * sizeof *x);
+        else gmm_sample_typical(g, &rg, x, &comp);
+        int n = model_decode_nframes(dec, prim, x);
+        if (n < 3 || n > buf->nframes || model_decode(dec, prim, x, buf, 0, NULL) != n) continue;
+        fk_range(&m->skel, buf, 0, n, pos);
+        for (int f = 1; f + 1 < n; f++)
+            for (int j = 0; j < nj; j++) {
+                const vec3 *a = pos + (size_t)(f - 1) * nj;
+                vec3 acc = vec3_add(vec3_sub(a[2 * nj + j], vec3_scale(a[nj + j], 2)), a[j]);
+                double v = vec3_len(acc) * fps2;
+                if (!(v <= best)) best = v;
+            }
+    }
+    free(x);
+    return best;
+}
+
+int meval_model_seams(meval_report *r, const motion_model *m, const char *model_file, const skeleton *s,
+                      const sidecar *sc, diag_sink *d)
+{
+    if (s->njoints != m->skel.njoints)
+        return diag_error(d, model_file, 0, 0, "the model's skeleton has %d joints, the motion's %d", m->skel.njoints,
+                          s->njoints);
+    int maxn = 2;
+    for (int i = 0; i < m->nprims; i++) {
+        int n = (int)ceil((m->prims[i].nframes - 1) * MODEL_WARP_MAX_RATE) + 2;
+        if (n > maxn) maxn = n;
+    }
+    model_decoder *dec = model_decoder_create(m, d);
+    double *ref = malloc((size_t)(m->nprims ? m->nprims : 1) * sizeof *ref);
+    vec3 *pos = malloc((size_t)maxn * m->skel.njoints * sizeof *pos);
+    motion buf;
+    int ok = dec && ref && pos && !motion_init(&buf, maxn, m->skel.njoints, m->fps);
+    if (!ok) {
+        model_decoder_destroy(dec);
+        free(ref);
+        free(pos);
+        return diag_error(d, model_file, 0, 0, "out of memory");
+    }
+    for (int i = 0; i < m->nprims; i++) ref[i] = -1; /* not measured yet */
+    /* each join: the primitive before it and the one it starts */
+    r->has_model = 1;
+    r->seams_above_model = 0;
+    r->max_vs_model = NAN;
+    int seam = 0;
+    const char *prev = NULL;
+    for (size_t i = 0; i < sc->nactions; i++)
+        for (size_t k = 0; k < sc->actions[i].nprims; k++) {
+            const sidecar_prim *sp = &sc->actions[i].prims[k];
+            const char *names[2] = {prev, sp->origin == SIDECAR_CAPTURED ? sp->name : NULL};
+            int is_seam = i > 0 || k > 0;
+            prev = names[1];
+            if (!is_seam || seam >= r->nseams || r->seams[seam].frame != sp->first) continue;
+            meval_seam *sm = &r->seams[seam++];
+            sm->model_cm_s2 = NAN;
+            for (int e = 0; e < 2; e++) {
+                int pi = names[e] ? model_find(m, names[e]) : -1;
+                if (pi < 0) continue;
+                if (ref[pi] < 0) ref[pi] = model_prim_acc(m, dec, pi, &buf, pos);
+                if (isfinite(ref[pi]) && !(ref[pi] <= sm->model_cm_s2)) sm->model_cm_s2 = ref[pi];
+            }
+            sm->vs_model = isfinite(sm->model_cm_s2) && sm->model_cm_s2 > 0 ? sm->acc_cm_s2 / sm->model_cm_s2 : NAN;
+            if (isfinite(sm->vs_model)) {
+                r->seams_above_model += sm->vs_model > 1;
+                if (!(sm->vs_model <= r->max_vs_model)) r->max_vs_model = sm->vs_model;
+            }
+        }
+    motion_free(&buf);
+    model_decoder_destroy(dec);
+    free(ref);
+    free(pos);
     return 0;
 }
 
@@ -400,6 +490,18 @@ void meval_print_text(FILE *out, const meval_report *r)
                     r->seams[i].deviations);
         fprintf(out, "\n");
     }
+    if (r->has_model) {
+        fprintf(out, "seams against the model's own accelerations (the adjoining primitives decoded): %d of %d above",
+                r->seams_above_model, r->nseams);
+        if (isfinite(r->max_vs_model)) fprintf(out, "; worst %.2f x the model's", r->max_vs_model);
+        const char *sep = ": frames ";
+        for (int i = 0; i < r->nseams; i++)
+            if (r->seams[i].vs_model > 1) {
+                fprintf(out, "%s%d (%.2f x)", sep, r->seams[i].frame, r->seams[i].vs_model);
+                sep = ", ";
+            }
+        fprintf(out, "\n");
+    }
 }
 
 /* ---------------------------------------------------------------- JSON */
@@ -504,9 +606,19 @@ void meval_print_json(FILE *out, const meval_report *r)
         jout_number(out, r->seams[i].acc_cm_s2);
         fputs(", \"deviations\": ", out);
         jout_number(out, r->seams[i].deviations);
+        if (r->has_model) {
+            fputs(", \"model_cm_s2\": ", out);
+            jout_number(out, r->seams[i].model_cm_s2);
+            fputs(", \"vs_model\": ", out);
+            jout_number(out, r->seams[i].vs_model);
+        }
         fputs("}", out);
     }
     fputs("],\n", out);
+    if (r->has_model) {
+        fprintf(out, "  \"seams_above_model\": %d,\n", r->seams_above_model);
+        json_num_member(out, "  ", "max_seam_vs_model", r->max_vs_model, 1);
+    }
     json_num_member(out, "  ", "max_seam_deviations", r->max_seam_deviations, 0);
     fputs("}\n", out);
 }

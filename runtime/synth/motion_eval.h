@@ -20,7 +20,8 @@
  *     the error recomputed from the motion (the sidecar's own figure beside
  *     it), and per seam (the first frame of every primitive but the first)
  *     the largest frame acceleration within one frame of it, in robust
- *     deviations from the clip's median.
+ *     deviations from the clip's median — and, given the model, against the
+ *     model's own accelerations of the two primitives (meval_model_seams).
  * Feet and hands are found by joint names (runtime/core/body.h). */
 #ifndef MC_MOTION_EVAL_H
 #define MC_MOTION_EVAL_H
@@ -30,6 +31,7 @@
 #include "runtime/core/diag.h"
 #include "runtime/core/motion_diff.h"
 #include "runtime/core/skeleton.h"
+#include "runtime/synth/model.h"
 #include "runtime/synth/sidecar.h"
 
 #define MEVAL_PLANT_BAND_CM 1.0
@@ -65,6 +67,8 @@ typedef struct {
     int frame;             /* first frame of the primitive after the join */
     double acc_cm_s2;      /* largest frame acceleration over frame-1 .. frame+1 */
     double deviations;     /* (acc - median) / sigma of the clip's frame accelerations */
+    double model_cm_s2;    /* meval_model_seams: the model's own for the two primitives, NAN when unknown */
+    double vs_model;       /* acc / model_cm_s2, NAN when unknown */
 } meval_seam;
 
 typedef struct {
@@ -107,6 +111,9 @@ typedef struct {
     int nseams;
     meval_seam *seams;
     double max_seam_deviations; /* NAN without seams */
+    int has_model;            /* meval_model_seams ran */
+    int seams_above_model;    /* seams whose acceleration exceeds the model's own */
+    double max_vs_model;      /* NAN when no seam has a model reference */
     /* joint limits (meval_limits; has_limits = 0 without) */
     int has_limits;
     int nlimits;
@@ -130,6 +137,18 @@ void meval_free(meval_report *r);
  * memory. */
 int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char *ref_file, const skeleton *ref_s,
                  const motion *ref_m, diag_sink *d);
+
+/* Seams judged against the model's own accelerations: for each join, the
+ * largest frame acceleration the two adjoining captured primitives show when
+ * decoded from the model (each GMM component's mean and MEVAL_MODEL_SAMPLES
+ * seeded typical samples; composed primitives have none, so the other side
+ * decides, and a join of two composed ones keeps only the clip's measure).
+ * A seam above that is a spike the data itself does not have.  Call after
+ * meval_run with the sidecar; the model must be the one the motion was made
+ * with (same skeleton).  -1 with a diagnostic naming model_file otherwise. */
+#define MEVAL_MODEL_SAMPLES 8
+int meval_model_seams(meval_report *r, const motion_model *m, const char *model_file, const skeleton *s,
+                      const sidecar *sc, diag_sink *d);
 
 /* The sidecar's timing as spans for mdiff_compare_timing: per action in order
  * "#INDEX KIND[ HAND]" over its frames, then its labels ("#INDEX KIND: LABEL")
