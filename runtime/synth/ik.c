@@ -580,6 +580,8 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
     return t;
 }
 
+#define IK_EDIT_CARRY 0.8
+
 static int vec3_same(vec3 a, vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
 static int same_targets(const ik_target *a, const ik_target *b, int na, int nb)
@@ -641,9 +643,24 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             prev = -1;
             continue;
         }
+        /* the previous frame's edit carries over (IK_EDIT_CARRY of it): the regulariser then pulls towards
+         * this frame's pose edited as the last one was, so neighbouring frames find the same solution
+         * branch (an elbow does not swivel from one frame to the next), while the rest of the edit fades
+         * back towards the unedited motion */
+        quat delta[SKEL_MAX_JOINTS];
+        if (same_chain)
+            for (int k = 0; k < chain.njoints; k++) {
+                int j = chain.joints[k];
+                delta[k] = quat_mul(quat_conj(prev_in[j]), motion_rot(m, f - 1)[j]);
+            }
         memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);
         memcpy(prev_targets, targets, sizeof(ik_target) * (size_t)nt);
         prev_nt = nt;
+        if (same_chain)
+            for (int k = 0; k < chain.njoints; k++) {
+                int j = chain.joints[k];
+                rot[j] = quat_normalize(quat_mul(rot[j], quat_slerp(quat_identity(), delta[k], IK_EDIT_CARRY)));
+            }
         if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0) {
             free(prev_in);
             return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
