@@ -69,6 +69,7 @@
 #define COMPOSE_STAND_CM 3.0          /* after a retrieve: farther than this from the stance ... */
 #define COMPOSE_STAND_DEG 5.0         /* ... or turned more: step back (up to COMPOSE_STEP_BACK_MAX_CM) */
 #define COMPOSE_STEP_BACK_MAX_CM 60.0
+#define COMPOSE_SQUARE_UP_DEG 8.0      /* both hands: turn to face the targets' middle when askew by more */
 #define COMPOSE_IK_ITERATIONS 20
 #define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
 
@@ -556,6 +557,21 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
         targets[s] = hp[s].p[SLOT_START];
     }
     if (hands != 3) targets[hands == 1 ? 1 : 0] = targets[hands == 1 ? 0 : 1];
+    /* both hands work symmetrically: square up first when the worker stands askew (as the symmetric
+     * variants assume): face across the line between the two targets, their middle straight ahead */
+    if (hands == 3) {
+        vec3 lr = vec3_sub(targets[0], targets[1]), mid = vec3_lerp(targets[0], targets[1], 0.5);
+        double face = atan2(-lr.z, lr.x), dist = hypot(body_point(c, mid).x, body_point(c, mid).z);
+        vec3 stand_at = vec3_make(mid.x - dist * sin(face), c->pos.y, mid.z - dist * cos(face));
+        double askew = synth_wrap_angle(face - c->heading);
+        if (hypot(lr.x, lr.z) > 5.0 && (fabs(askew) > COMPOSE_SQUARE_UP_DEG * GEOM_DEG ||
+                                        hypot(stand_at.x - c->pos.x, stand_at.z - c->pos.z) > COMPOSE_STAND_CM)) {
+            double secs;
+            int steps;
+            if (step_to(c, ar, stand_at, face, "squareUp", &secs, &steps)) return -1;
+            if (add_composition(c, ar, "composed: steps on the spot to face what both hands take")) return -1;
+        }
+    }
     /* the composed middle's length (it does not depend on the reach) */
     int push, work;
     const char *what;
@@ -579,8 +595,9 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
     int r = choose_reach(c, ar, hands, targets, keys, nkeys, &rc);
     if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "the model has no reach primitive for %s", ir_action_name(a->kind));
     int cur = -1, first, labels[MODEL_MAX_LABELS];
-    synth_end stand = {c->pos, c->heading}; /* the retrieve comes back to where the worker stood */
-    r = synth_step(c, ar, &rc.set, rc.variant, &cur, keys, nkeys, NULL, &first, labels);
+    synth_end stand = {c->pos, c->heading, 1}; /* the retrieve comes back to where the worker stood */
+    synth_end square = {c->pos, c->heading, 0}; /* a symmetric reach keeps facing the middle */
+    r = synth_step(c, ar, &rc.set, rc.variant, &cur, keys, nkeys, hands == 3 ? &square : NULL, &first, labels);
     if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "%s has no reach primitive", rc.action);
     const model_primitive *reach = &c->m->prims[cur];
     int S = c->out.n - 1;

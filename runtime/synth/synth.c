@@ -1617,7 +1617,8 @@ static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, p
             /* a mirrored primitive ends where the mirror image of the end state is */
             int mir = variant == VARIANT_MIRRORED;
             vec3 e = mir ? mirror_point(end->pos, c->pos, c->heading) : end->pos;
-            pp.has_pos = pp.has_face = 1;
+            pp.has_pos = end->has_pos;
+            pp.has_face = 1;
             pp.tx = e.x;
             pp.tz = e.z;
             pp.tface = mir ? 2 * c->heading - end->facing : end->facing;

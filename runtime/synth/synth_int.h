@@ -104,6 +104,7 @@ typedef struct {
 typedef struct {
     vec3 pos;
     double facing;
+    int has_pos; /* 0: only the facing */
 } synth_end;
 
 /* A forearm twist layer: turns about the bone, on top of the IK (screwing). */
