@@ -581,6 +581,7 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
 }
 
 #define IK_EDIT_CARRY 0.8
+#define IK_EDIT_RETRY_CM 0.5
 
 static int vec3_same(vec3 a, vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
@@ -664,6 +665,25 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0) {
             free(prev_in);
             return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
+        }
+        /* the carried edit can hold the solver short of a target the unedited pose leads to (a different
+         * branch): then the frame is solved afresh and the nearer result kept */
+        double tol = opt ? opt->tolerance_cm : 0.05;
+        if (same_chain && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
+            quat carried[SKEL_MAX_JOINTS];
+            for (int k = 0; k < chain.njoints; k++) {
+                int j = chain.joints[k];
+                carried[k] = rot[j];
+                rot[j] = prev_in[j];
+            }
+            ik_report fresh;
+            if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &fresh, d) != 0) {
+                free(prev_in);
+                return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
+            }
+            if (fresh.position_error < r.position_error) r = fresh;
+            else
+                for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = carried[k];
         }
         prev = f;
         prev_chain = chain;
