@@ -23,7 +23,9 @@
  *     the cheapest is kept.  The last T = synth_options.window steps are then
  *     optimised together (chained positions and facings, analytic Jacobian,
  *     naturalness per step; the seams inside the window are left to the
- *     blending) with the path's end point and end facing.
+ *     blending) with the path's end point and end facing.  A path shorter
+ *     than a captured step (45 cm), and what the steps leave of a path's end
+ *     (over 3 cm or 5 degrees), is stepped on the spot (turn.h).
  *   - Hand tasks (pick, place, insert, screw): a captured reach, a composed
  *     middle phase (grasp, push along the approach, screw turns) and a
  *     captured retrieve, from the model action whose reach serves the hand
