@@ -69,6 +69,8 @@
 #define COMPOSE_STAND_CM 3.0          /* after a retrieve: farther than this from the stance ... */
 #define COMPOSE_STAND_DEG 5.0         /* ... or turned more: step back (up to COMPOSE_STEP_BACK_MAX_CM) */
 #define COMPOSE_STEP_BACK_MAX_CM 60.0
+#define COMPOSE_HAND_AZIMUTH_DEG 15.0   /* one hand: the target this far to its side of straight ahead ... */
+#define COMPOSE_TURN_TO_DEG 40.0        /* ... is faced first when it is more than this off */
 #define COMPOSE_SQUARE_UP_DEG 8.0      /* both hands: turn to face the targets' middle when askew by more */
 #define COMPOSE_IK_ITERATIONS 20
 #define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
@@ -557,6 +559,19 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
         targets[s] = hp[s].p[SLOT_START];
     }
     if (hands != 3) targets[hands == 1 ? 1 : 0] = targets[hands == 1 ? 0 : 1];
+    /* one hand: a target far to the side is faced first (people turn to what they take; the captured
+     * reaches turn a little, not a quarter turn) */
+    if (hands != 3) {
+        int side = hands == 1 ? 0 : 1;
+        vec3 b = body_point(c, targets[side]);
+        double az = atan2(b.x, b.z), want = (side == 0 ? 1 : -1) * COMPOSE_HAND_AZIMUTH_DEG * GEOM_DEG;
+        if (fabs(az - want) > COMPOSE_TURN_TO_DEG * GEOM_DEG && hypot(b.x, b.z) > 10.0) {
+            double secs;
+            int steps;
+            if (step_to(c, ar, c->pos, c->heading + az - want, "turnToTarget", &secs, &steps)) return -1;
+            if (add_composition(c, ar, "composed: steps on the spot to face the target")) return -1;
+        }
+    }
     /* both hands work symmetrically: square up first when the worker stands askew (as the symmetric
      * variants assume): face across the line between the two targets, their middle straight ahead */
     if (hands == 3) {

@@ -16,6 +16,7 @@
 #define MAX_OPTIONS 16       /* graph successors tried per step */
 #define MAX_WINDOW 8
 #define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
+#define SYNTH_SIGMA_GROUND_CM 1.0 /* an ankle's height at a reach's contact, from the mean motion's */
 #define SYNTH_PATH_END_CM 3.0   /* a path's end missed by more (or its facing by SYNTH_PATH_END_DEG) ... */
 #define SYNTH_PATH_END_DEG 5.0  /* ... is reached by stepping on the spot */
 #define SYNTH_SHORT_PATH_CM 45.0 /* walks shorter than this are stepped on the spot (the shortest captured step is ~30 cm) */
@@ -1595,6 +1596,26 @@ static void key_for_variant(const synth_ctx *c, int prim, prim_variant variant, 
 /* The best successor of *cur in set for the keys, optimised: its index
  * (*best), latent (*bx, malloc'd) and its keys' largest miss in cm (*miss).
  * 1 when the set has no successor. */
+/* The feet stay on the floor while the hands reach: each ankle's height at
+ * the keys' label is held (SYNTH_SIGMA_GROUND_CM) at the height the
+ * primitive's mean motion has there, so the optimiser cannot lift the whole
+ * body towards a target (the root height is a latent dimension like any
+ * other). */
+static int add_ground_keys(prim_problem *pp, double u)
+{
+    static const char *const feet[2] = {"LeftFoot", "RightFoot"};
+    double zeros[MAX_LATENT] = {0};
+    for (int k = 0; k < 2 && pp->nkeys < MAX_KEYS; k++) {
+        int j = ir_joint_lookup(&pp->c->m->skel, feet[k]);
+        if (j < 0) continue;
+        ir_point floor = {{0, 0, 0}, IR_AXIS_Y, {0, 0}};
+        if (problem_add_key(pp, j, floor, u, SYNTH_SIGMA_GROUND_CM)) return -1;
+        key_term *kt = &pp->keys[pp->nkeys - 1];
+        kt->target.y = key_position(pp, kt, zeros).y;
+    }
+    return 0;
+}
+
 static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant, int cur,
                       const synth_key *keys, int nkeys, const synth_end *end, int *best, double **bx, double *miss)
 {
@@ -1638,6 +1659,8 @@ static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, p
                 kt->frame = keys[k].time_s * c->m->fps - (base - start);
             }
         }
+        int nhand = pp.nkeys;
+        if (!rc && nhand > 0) rc = add_ground_keys(&pp, pp.keys[0].u);
         double *x = rc ? NULL : malloc((size_t)pp.dim * sizeof *x);
         double cost;
         if (!rc && !x) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
@@ -1648,7 +1671,7 @@ static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, p
             *best = opt.idx[i];
             best_cost = cost;
             *miss = 0;
-            for (int k = 0; k < pp.nkeys; k++)
+            for (int k = 0; k < nhand; k++)
                 *miss = fmax(*miss, vec3_dist(key_position(&pp, &pp.keys[k], x), pp.keys[k].target));
         } else {
             free(x);
