@@ -2193,6 +2193,30 @@ static int label_contacts(const synth_ctx *c, const placed_prim *pl, int side, u
     return 1;
 }
 
+/* A label's contact lasts to the toe-off, but the ankle rolls forward over
+ * the toes once the heel rises: frames where the ankle is more than
+ * height_cm above its lowest in the motion are not pinned. */
+static int drop_raised(synth_ctx *c, const motion *m, int ankle, double height_cm, unsigned char *contact)
+{
+    double *y = malloc((size_t)m->nframes * sizeof *y), lowest = HUGE_VAL;
+    vec3 *g = malloc((size_t)c->nj * sizeof *g);
+    if (!y || !g) {
+        free(y);
+        free(g);
+        return diag_error(c->d, NULL, 0, 0, "out of memory");
+    }
+    for (int f = 0; f < m->nframes; f++) {
+        fk_frame(&c->m->skel, m, f, g, NULL);
+        y[f] = g[ankle].y;
+        if (y[f] < lowest) lowest = y[f];
+    }
+    for (int f = 0; f < m->nframes; f++)
+        if (y[f] > lowest + height_cm) contact[f] = 0;
+    free(y);
+    free(g);
+    return 0;
+}
+
 /* Planted feet do not slide: contacts from the primitives' foot labels (and
  * detection where no primitive has them), then footlock.h pins them. */
 static int lock_feet(synth_ctx *c)
@@ -2213,6 +2237,7 @@ static int lock_feet(synth_ctx *c)
     for (int side = 0; !rc && side < 2; side++) {
         rc = footlock_detect(&c->m->skel, &view, &legs[side], &fo, contact[side], c->d);
         for (int i = 0; !rc && i < c->nplaced; i++) label_contacts(c, &c->placed[i], side, contact[side]);
+        if (!rc) rc = drop_raised(c, &view, legs[side].ankle, fo.height_cm, contact[side]);
     }
     footlock_report rep;
     if (!rc) rc = footlock_apply(&c->m->skel, &view, legs, 2, (const unsigned char *const *)contact, &fo, &rep, c->d);

@@ -332,16 +332,21 @@ static double planted_speed(const motion *mo, const sidecar *sc)
     vec3 *g = malloc((size_t)mo->nframes * nj * sizeof *g);
     assert_non_null(g);
     fk_range(&model.skel, mo, 0, mo->nframes, g);
-    double sum = 0;
+    /* the heel is down while the ankle is within footlock's 3 cm of its lowest; after heel-off (before
+     * the toe-off the liftoff label marks) the ankle rolls forward over the toes */
+    double sum = 0, lowest = HUGE_VAL;
+    for (int f = 0; f < mo->nframes; f++) lowest = fmin(lowest, g[(size_t)f * nj + ankle].y);
     for (size_t i = 0; i < a->nlabels; i++) {
         if (strcmp(a->labels[i].label, "left_contact")) continue;
         int from = a->labels[i].frame, to = INT_MAX;
         for (size_t k = 0; k < a->nlabels; k++)
             if (strcmp(a->labels[k].label, "left_liftoff") == 0 && a->labels[k].frame > from && a->labels[k].frame < to)
                 to = a->labels[k].frame;
-        for (int f = from; to < mo->nframes && f < to; f++, pairs++) {
+        for (int f = from; to < mo->nframes && f < to; f++) {
             vec3 p = g[(size_t)f * nj + ankle], q = g[(size_t)(f + 1) * nj + ankle];
+            if (fmax(p.y, q.y) > lowest + 3.0) continue;
             sum += hypot(q.x - p.x, q.z - p.z) * mo->fps;
+            pairs++;
         }
     }
     free(g);
