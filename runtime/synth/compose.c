@@ -155,6 +155,8 @@ typedef struct {
     prim_variant variant;
     char action[MODEL_NAME_MAX];
     double envelope, score;
+    int prim;  /* the winner's reach primitive ... */
+    double *x; /* ... and its optimised latent (malloc'd) */
 } reach_choice;
 
 static int action_hand(const char *action)
@@ -211,7 +213,7 @@ static vec3 body_point(const synth_ctx *c, vec3 p)
  * (2 cm).  An envelope alone misleads: one low pick among 29 high ones
  * widens pickRight's box to a height its latent space hardly reaches. */
 static int choose_reach(synth_ctx *c, const action_run *ar, int hands, const vec3 targets[2], const synth_key *keys,
-                        int nkeys, reach_choice *best)
+                        int nkeys, const synth_end *end, reach_choice *best)
 {
     const motion_model *m = c->m;
     reach_choice cand[REACH_CANDIDATES];
@@ -254,13 +256,23 @@ static int choose_reach(synth_ctx *c, const action_run *ar, int hands, const vec
         cand[at] = rc;
     }
     best->score = HUGE_VAL;
+    best->x = NULL;
     for (int i = 0; i < ncand; i++) {
-        double miss;
-        int r = synth_step_miss(c, ar, &cand[i].set, cand[i].variant, keys, nkeys, &miss);
-        if (r < 0) return -1;
+        double miss, *x;
+        int prim, r = synth_step_solve(c, ar, &cand[i].set, cand[i].variant, -1, keys, nkeys, end, &prim, &x, &miss);
+        if (r < 0) {
+            free(best->x);
+            best->x = NULL;
+            return -1;
+        }
         if (r == 0 && miss + cand[i].score < best->score) {
+            free(best->x);
             *best = cand[i];
             best->score = miss + cand[i].score;
+            best->prim = prim;
+            best->x = x;
+        } else if (r == 0) {
+            free(x);
         }
     }
     return best->score < HUGE_VAL ? 0 : 1;
@@ -606,14 +618,15 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
             keys[nkeys].time_s = hp[s].first->time_s - slot_offset[slot_of(first_label(&hk[s]))] / c->m->fps;
             nkeys++;
         }
-    reach_choice rc;
-    int r = choose_reach(c, ar, hands, targets, keys, nkeys, &rc);
-    if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "the model has no reach primitive for %s", ir_action_name(a->kind));
-    int cur = -1, first, labels[MODEL_MAX_LABELS];
     synth_end stand = {c->pos, c->heading, 1}; /* the retrieve comes back to where the worker stood */
     synth_end square = {c->pos, c->heading, 0}; /* a symmetric reach keeps facing the middle */
-    r = synth_step(c, ar, &rc.set, rc.variant, &cur, keys, nkeys, hands == 3 ? &square : NULL, &first, labels);
-    if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "%s has no reach primitive", rc.action);
+    reach_choice rc;
+    int r = choose_reach(c, ar, hands, targets, keys, nkeys, hands == 3 ? &square : NULL, &rc);
+    if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "the model has no reach primitive for %s", ir_action_name(a->kind));
+    int cur = rc.prim, first, labels[MODEL_MAX_LABELS];
+    r = synth_step_append(c, ar, rc.prim, rc.x, rc.variant, &first, labels);
+    free(rc.x);
+    if (r) return -1;
     const model_primitive *reach = &c->m->prims[cur];
     int S = c->out.n - 1;
     for (int l = 0; l < reach->nlabels; l++)

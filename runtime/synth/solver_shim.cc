@@ -55,10 +55,16 @@ namespace {
 // written to files or stderr, so solving stays silent whoever calls first.  If
 // the host program initialised glog itself, its settings are left alone apart
 // from the severity threshold.
+extern "C" void openblas_set_num_threads(int);
+
 void silence_glog()
 {
     static std::once_flag once;
     std::call_once(once, [] {
+        // Ceres' dense solvers call LAPACK through OpenBLAS, whose worker
+        // threads spin between the tiny calls of these problems: one thread
+        // is several times faster here, and the caller parallelises by plan.
+        openblas_set_num_threads(1);
         FLAGS_logtostderr = false;
         FLAGS_alsologtostderr = false;
         FLAGS_stderrthreshold = google::GLOG_FATAL;

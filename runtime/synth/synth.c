@@ -1686,29 +1686,31 @@ static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, p
     return rc;
 }
 
-int synth_step_miss(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant,
-                    const synth_key *keys, int nkeys, double *miss)
+int synth_step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant, int cur,
+                     const synth_key *keys, int nkeys, const synth_end *end, int *prim, double **x, double *miss)
 {
-    int best;
-    double *bx;
-    int rc = step_solve(c, ar, set, variant, -1, keys, nkeys, NULL, &best, &bx, miss);
-    free(bx);
+    double t0 = synth_now();
+    int rc = step_solve(c, ar, set, variant, cur, keys, nkeys, end, prim, x, miss);
+    double dt = synth_now() - t0;
+    if (dt > c->st.prim_seconds_max) c->st.prim_seconds_max = dt;
     return rc;
+}
+
+int synth_step_append(synth_ctx *c, action_run *ar, int prim, const double *x, prim_variant variant, int *first,
+                      int *labels)
+{
+    if (append_prim(c, prim, x, variant, first, labels)) return -1;
+    return record_prim(c, ar, prim, x, *first, NULL, variant);
 }
 
 int synth_step(synth_ctx *c, action_run *ar, const prim_set *set, prim_variant variant, int *cur,
                const synth_key *keys, int nkeys, const synth_end *end, int *first, int *labels)
 {
-    double t0 = synth_now(), miss;
-    int best;
-    double *bx;
-    int rc = step_solve(c, ar, set, variant, *cur, keys, nkeys, end, &best, &bx, &miss);
+    double miss, *bx;
+    int best, rc = synth_step_solve(c, ar, set, variant, *cur, keys, nkeys, end, &best, &bx, &miss);
     if (rc) return rc;
-    rc = append_prim(c, best, bx, variant, first, labels);
-    if (!rc) rc = record_prim(c, ar, best, bx, *first, NULL, variant);
+    rc = synth_step_append(c, ar, best, bx, variant, first, labels);
     free(bx);
-    double dt = synth_now() - t0;
-    if (dt > c->st.prim_seconds_max) c->st.prim_seconds_max = dt;
     if (!rc) *cur = best;
     return rc;
 }

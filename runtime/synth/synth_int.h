@@ -140,10 +140,13 @@ int synth_record(synth_ctx *c, action_run *ar, const char *name, int first, side
 int synth_step(synth_ctx *c, action_run *ar, const prim_set *set, prim_variant variant, int *cur,
                const synth_key *keys, int nkeys, const synth_end *end, int *first, int *labels);
 
-/* The first step of that walk optimised but not appended: the keys' largest
- * miss in cm (how well the set's start primitives can do).  0, 1, -1 alike. */
-int synth_step_miss(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant,
-                    const synth_key *keys, int nkeys, double *miss);
+/* synth_step in two parts: the successors of *cur optimised (the best's
+ * index *prim, latent *x malloc'd, its keys' largest miss in cm), and the
+ * appending of a solved primitive.  Return values as synth_step's. */
+int synth_step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, prim_variant variant, int cur,
+                     const synth_key *keys, int nkeys, const synth_end *end, int *prim, double **x, double *miss);
+int synth_step_append(synth_ctx *c, action_run *ar, int prim, const double *x, prim_variant variant, int *first,
+                      int *labels);
 
 /* Composed actions (compose.c), by the dispatch table of synth.c. */
 int compose_check_hand(const motion_model *m, const ir_plan *plan, const ir_action *a, diag_sink *d);
