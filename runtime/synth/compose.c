@@ -71,7 +71,8 @@
 #define COMPOSE_STEP_BACK_MAX_CM 60.0
 #define COMPOSE_HAND_AZIMUTH_DEG 15.0   /* one hand: the target this far to its side of straight ahead ... */
 #define COMPOSE_TURN_TO_DEG 40.0        /* ... is faced first when it is more than this off */
-#define COMPOSE_SQUARE_UP_DEG 8.0      /* both hands: turn to face the targets' middle when askew by more */
+#define COMPOSE_SQUARE_UP_DEG 8.0
+#define COMPOSE_SQUARE_SIGMA_CM 0.5   /* how firmly (cm per 1/60 rad) a both-hand reach keeps its facing */      /* both hands: turn to face the targets' middle when askew by more */
 #define COMPOSE_IK_ITERATIONS 20
 #define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
 
@@ -618,8 +619,9 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
             keys[nkeys].time_s = hp[s].first->time_s - slot_offset[slot_of(first_label(&hk[s]))] / c->m->fps;
             nkeys++;
         }
-    synth_end stand = {c->pos, c->heading, 1}; /* the retrieve comes back to where the worker stood */
-    synth_end square = {c->pos, c->heading, 0}; /* a symmetric reach keeps facing the middle */
+    synth_end stand = {c->pos, c->heading, 1, 0}; /* the retrieve comes back to where the worker stood */
+    /* a symmetric reach keeps facing the middle (the captured one-hand reach turns towards its side) */
+    synth_end square = {c->pos, c->heading, 0, COMPOSE_SQUARE_SIGMA_CM};
     reach_choice rc;
     int r = choose_reach(c, ar, hands, targets, keys, nkeys, hands == 3 ? &square : NULL, &rc);
     if (r) return r < 0 ? -1 : diag_error(c->d, NULL, 0, 0, "the model has no reach primitive for %s", ir_action_name(a->kind));

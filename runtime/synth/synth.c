@@ -17,9 +17,12 @@
 #define MAX_WINDOW 8
 #define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
 #define SYNTH_SIGMA_GROUND_CM 1.0 /* an ankle's height at a reach's contact, from the mean motion's */
+#define SYNTH_SHORT_STEP_SHARE 0.75 /* a sidestep shorter than this share of the captured one is stepped on the spot */
+#define SYNTH_SETTLE_FRAMES 6  /* a composed hold's first frames: the motion decelerating to rest */
 #define SYNTH_PATH_END_CM 3.0   /* a path's end missed by more (or its facing by SYNTH_PATH_END_DEG) ... */
 #define SYNTH_PATH_END_DEG 5.0  /* ... is reached by stepping on the spot */
-#define SYNTH_SHORT_PATH_CM 45.0 /* walks shorter than this are stepped on the spot (the shortest captured step is ~30 cm) */
+#define SYNTH_SHORT_PATH_CM 45.0
+#define SYNTH_PATH_FIX_MAX_CM 80.0 /* farther misses are left to the warning (a few steps on the spot at most) */ /* walks shorter than this are stepped on the spot (the shortest captured step is ~30 cm) */
 #define SCREEN_MARGIN 8.0    /* step options refined: initial cost (-log-likelihood units) within this of the best */
 
 void synth_options_default(synth_options *o)
@@ -1516,7 +1519,7 @@ static int finish_path(synth_ctx *c, action_run *ar, const ir_point *end, double
     if ((end->mask & (IR_AXIS_X | IR_AXIS_Z)) != (IR_AXIS_X | IR_AXIS_Z)) return 0;
     double off = hypot(end->p.x - c->pos.x, end->p.z - c->pos.z);
     double turn = isfinite(face) ? fabs(synth_wrap_angle(face - c->heading)) : 0;
-    if ((off <= SYNTH_PATH_END_CM && turn <= SYNTH_PATH_END_DEG * GEOM_DEG) || off > SYNTH_SHORT_PATH_CM) return 0;
+    if ((off <= SYNTH_PATH_END_CM && turn <= SYNTH_PATH_END_DEG * GEOM_DEG) || off > SYNTH_PATH_FIX_MAX_CM) return 0;
     return compose_reposition(c, ar, vec3_make(end->p.x, c->pos.y, end->p.z), isfinite(face) ? face : c->heading);
 }
 
@@ -1558,6 +1561,7 @@ static int run_sidestep(synth_ctx *c, action_run *ar)
     ir_point pts[2] = {ir_point_floor(c->pos.x, c->pos.z),
                        ir_point_floor(c->pos.x + pr->distance_cm * dir.x, c->pos.z + pr->distance_cm * dir.z)};
     double face = c->heading;
+    const model_primitive *sp = &c->m->prims[set.idx[0]];
     /* a hips path (the compiler's) says exactly where the step ends and facing what */
     const ir_constraint *tc = synth_find_trajectory(c, ar->a);
     if (tc) {
@@ -1565,6 +1569,9 @@ static int run_sidestep(synth_ctx *c, action_run *ar)
         if ((end->mask & (IR_AXIS_X | IR_AXIS_Z)) == (IR_AXIS_X | IR_AXIS_Z)) pts[1] = ir_point_floor(end->p.x, end->p.z);
         if (tc->traj.has_end_facing) face = tc->traj.end_facing_deg * GEOM_DEG;
     }
+    /* shorter than the captured sidestep: stepped on the spot */
+    if (hypot(pts[1].p.x - c->pos.x, pts[1].p.z - c->pos.z) < SYNTH_SHORT_STEP_SHARE * sp->stats.median_step_cm)
+        return compose_reposition(c, ar, vec3_make(pts[1].p.x, c->pos.y, pts[1].p.z), face);
     if (follow_path(c, ar, &set, pts, 2, face, 1)) return -1;
     return finish_path(c, ar, &pts[1], face);
 }
@@ -1643,7 +1650,7 @@ static int step_solve(synth_ctx *c, const action_run *ar, const prim_set *set, p
             pp.tx = e.x;
             pp.tz = e.z;
             pp.tface = mir ? 2 * c->heading - end->facing : end->facing;
-            pp.sigma_pos = pp.sigma_face = SYNTH_SIGMA_STEP_CM;
+            pp.sigma_pos = pp.sigma_face = end->sigma > 0 ? end->sigma : SYNTH_SIGMA_STEP_CM;
         }
         for (int k = 0; k < nkeys && !rc; k++) {
             int li = prim_label(p, keys[k].label), joint;
@@ -1744,13 +1751,27 @@ int synth_ensure_pose(synth_ctx *c)
 int synth_hold(synth_ctx *c, int n)
 {
     if (synth_ensure_pose(c)) return -1;
-    int base = c->out.n - 1;
+    int base = c->out.n - 1, prev = base > 0 ? base - 1 : base;
     if (synth_reserve(c, base + 1 + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    /* the motion comes to rest: its last velocity decays linearly to zero over the first
+     * SYNTH_SETTLE_FRAMES (velocity continuous, a constant small deceleration), then the pose holds */
+    vec3 vt = vec3_sub(out_trans(c, base)[c->root], out_trans(c, prev)[c->root]);
+    vec3 vr[SKEL_MAX_JOINTS];
+    for (int j = 0; j < c->nj; j++)
+        vr[j] = quat_log(quat_mul(out_rot(c, base)[j], quat_conj(quat_hemisphere(out_rot(c, prev)[j], out_rot(c, base)[j]))));
+    int K = SYNTH_SETTLE_FRAMES;
     for (int k = 1; k <= n; k++) {
-        memcpy(out_trans(c, base + k), out_trans(c, base), (size_t)c->nj * sizeof(vec3));
-        memcpy(out_rot(c, base + k), out_rot(c, base), (size_t)c->nj * sizeof(quat));
+        vec3 *t = out_trans(c, base + k);
+        quat *r = out_rot(c, base + k);
+        memcpy(t, out_trans(c, base), (size_t)c->nj * sizeof(vec3));
+        memcpy(r, out_rot(c, base), (size_t)c->nj * sizeof(quat));
+        double d = k < K ? k - (double)k * k / (2.0 * K) : 0.5 * K;
+        t[c->root] = vec3_add(t[c->root], vec3_scale(vt, d));
+        for (int j = 0; j < c->nj; j++) r[j] = quat_normalize(quat_mul(quat_exp(vec3_scale(vr[j], d)), r[j]));
     }
     c->out.n = base + 1 + n;
+    vec3 end = out_trans(c, c->out.n - 1)[c->root];
+    c->pos = vec3_make(end.x, c->pos.y, end.z);
     return 0;
 }
 

@@ -104,7 +104,8 @@ typedef struct {
 typedef struct {
     vec3 pos;
     double facing;
-    int has_pos; /* 0: only the facing */
+    int has_pos;  /* 0: only the facing */
+    double sigma; /* of both residuals, cm (facing: SYNTH_FACING_CM_PER_RAD); 0: SYNTH_SIGMA_STEP_CM */
 } synth_end;
 
 /* A forearm twist layer: turns about the bone, on top of the IK (screwing). */
