@@ -72,8 +72,12 @@
 #define COMPOSE_HAND_AZIMUTH_DEG 15.0   /* one hand: the target this far to its side of straight ahead ... */
 #define COMPOSE_TURN_TO_DEG 40.0        /* ... is faced first when it is more than this off */
 #define COMPOSE_SQUARE_UP_DEG 8.0
-#define COMPOSE_SQUARE_SIGMA_CM 0.5   /* how firmly (cm per 1/60 rad) a both-hand reach keeps its facing */      /* both hands: turn to face the targets' middle when askew by more */
+#define COMPOSE_SQUARE_SIGMA_CM 2.0   /* how firmly (cm per 1/60 rad) a both-hand reach keeps its facing */      /* both hands: turn to face the targets' middle when askew by more */
 #define COMPOSE_IK_ITERATIONS 20
+#define COMPOSE_CROUCH_MISS_CM 1.0   /* a hold missed by more, below the hand, ... */
+#define COMPOSE_CROUCH_MARGIN_CM 2.0 /* ... lowers the hips by the shortfall and this much more, */
+#define COMPOSE_CROUCH_MAX_CM 35.0   /* at most this far, */
+#define COMPOSE_CROUCH_RAMP_S 0.5    /* ramped in and out over this */
 #define COMPOSE_IK_TOLERANCE_CM 0.2 /* re-centring the regulariser stops below this (an invisible miss) */
 
 enum { SLOT_START, SLOT_CONTACT, SLOT_END, NSLOTS };
@@ -1002,6 +1006,128 @@ static void apply_twists(synth_ctx *c)
     }
 }
 
+/* ---------------------------------------------------------------- crouching */
+
+/* The legs keep the feet where they were while the hips go down: per frame
+ * the ankles' positions and the feet's global rotations from before. */
+typedef struct {
+    const synth_ctx *c;
+    int first;
+    int ankle[2];
+    ik_chain legs;
+    vec3 *pos;  /* [frames][2] */
+    quat *rot;  /* [frames][2] */
+} crouch_legs;
+
+static int crouch_targets(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain, ik_target *targets,
+                          int *full, diag_sink *d)
+{
+    (void)gpos, (void)grot;
+    const crouch_legs *cl = user;
+    *chain = cl->legs;
+    *full = 1;
+    for (int k = 0; k < 2; k++) {
+        memset(&targets[k], 0, sizeof targets[k]);
+        targets[k].joint = cl->ankle[k];
+        targets[k].has_position = 1;
+        targets[k].position = cl->pos[(size_t)(f - cl->first) * 2 + k];
+        targets[k].has_orientation = 1;
+        targets[k].orientation = cl->rot[(size_t)(f - cl->first) * 2 + k];
+    }
+    (void)d;
+    return 2;
+}
+
+/* How far the hips must go down for the hands to reach what the IK left
+ * below them: per hold segment of a hand track still missed by more than
+ * COMPOSE_CROUCH_MISS_CM with the target below the hand, the vertical
+ * shortfall plus a margin (at most COMPOSE_CROUCH_MAX_CM), ramped in and out
+ * over COMPOSE_CROUCH_RAMP_S.  Returns whether any frame needs it. */
+static int crouch_depths(synth_ctx *c, double *drop, int *wfirst, int *wlast)
+{
+    int ramp = frames_of(c, COMPOSE_CROUCH_RAMP_S), any = 0;
+    vec3 g[SKEL_MAX_JOINTS];
+    quat gr[SKEL_MAX_JOINTS];
+    *wfirst = c->out.n;
+    *wlast = -1;
+    for (int side = 0; side < 2; side++) {
+        const track *t = &c->tracks[side];
+        for (int i = 0; t->joint >= 0 && i < t->nsegs; i++) {
+            const track_seg *sg = &t->segs[i];
+            if (sg->kind != TRACK_POINT && sg->kind != TRACK_LINE) continue;
+            double need = 0;
+            for (int f = sg->first; f <= sg->last && f < c->out.n; f++) {
+                fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), g, gr);
+                track_body body = body_of(c, g, gr);
+                double u = sg->last > sg->first ? (double)(f - sg->first) / (sg->last - sg->first) : 1.0;
+                vec3 want = sg->kind == TRACK_LINE ? vec3_lerp(sg->a, sg->b, ik_blend_weight(u)) : sg->a;
+                (void)body;
+                double miss = vec3_dist(g[t->joint], want), below = g[t->joint].y - want.y;
+                if (miss > COMPOSE_CROUCH_MISS_CM && below > 0) need = fmax(need, below + COMPOSE_CROUCH_MARGIN_CM);
+            }
+            if (need <= 0) continue;
+            need = fmin(need, COMPOSE_CROUCH_MAX_CM);
+            for (int f = sg->first - ramp; f <= sg->last + ramp; f++) {
+                if (f < 0 || f >= c->out.n) continue;
+                int dist = f < sg->first ? sg->first - f : f > sg->last ? f - sg->last : 0;
+                double w = ik_blend_weight(1.0 - (double)dist / ramp);
+                drop[f] = fmax(drop[f], need * w);
+                if (drop[f] > 0) {
+                    *wfirst = f < *wfirst ? f : *wfirst;
+                    *wlast = f > *wlast ? f : *wlast;
+                    any = 1;
+                }
+            }
+        }
+    }
+    return any;
+}
+
+/* Low targets the arms cannot reach from the captured bend: the knees bend
+ * (hips lowered, the feet kept where they were by leg IK with the joint
+ * limits), then the hands are solved again. */
+static int crouch(synth_ctx *c, track_set *ts, const ik_options *io)
+{
+    double *drop = calloc((size_t)c->out.n, sizeof *drop);
+    if (!drop) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    int first, last;
+    if (!crouch_depths(c, drop, &first, &last)) {
+        free(drop);
+        return 0;
+    }
+    crouch_legs cl = {c, first, {ir_joint_lookup(&c->m->skel, "LeftFoot"), ir_joint_lookup(&c->m->skel, "RightFoot")},
+                      {0}, NULL, NULL};
+    static const char *const legs[] = {"UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperLeg_R", "LowerLeg_R", "Foot_R"};
+    diag_sink quiet;
+    diag_sink_init(&quiet);
+    int ok = cl.ankle[0] >= 0 && cl.ankle[1] >= 0 && !ik_chain_named(&c->rig, legs, 6, &cl.legs, &quiet);
+    diag_sink_free(&quiet);
+    int n = last - first + 1, rc = 0;
+    cl.pos = ok ? malloc((size_t)n * 2 * sizeof *cl.pos) : NULL;
+    cl.rot = ok ? malloc((size_t)n * 2 * sizeof *cl.rot) : NULL;
+    if (ok && (!cl.pos || !cl.rot)) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
+    if (ok && !rc) {
+        vec3 g[SKEL_MAX_JOINTS];
+        quat gr[SKEL_MAX_JOINTS];
+        for (int f = first; f <= last; f++) {
+            fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), g, gr);
+            for (int k = 0; k < 2; k++) {
+                cl.pos[(size_t)(f - first) * 2 + k] = g[cl.ankle[k]];
+                cl.rot[(size_t)(f - first) * 2 + k] = gr[cl.ankle[k]];
+            }
+            out_trans(c, f)[c->root].y -= drop[f];
+        }
+        motion view = {c->out.n, c->nj, c->m->fps, c->out.trans, c->out.rot};
+        ik_report rep;
+        rc = ik_edit_frames(&c->rig, &view, first, last, crouch_targets, &cl, io, &rep, c->d);
+        if (!rc) rc = ik_edit_frames(&c->rig, &view, first, last, track_targets, ts, io, &rep, c->d);
+    }
+    free(cl.pos);
+    free(cl.rot);
+    free(drop);
+    return rc;
+}
+
 int compose_apply(synth_ctx *c)
 {
     if (!c->has_rig || c->out.n == 0) return 0;
@@ -1017,6 +1143,7 @@ int compose_apply(synth_ctx *c)
         io.tolerance_cm = COMPOSE_IK_TOLERANCE_CM;
         ik_report rep;
         if (ik_edit_frames(&c->rig, &view, first, last, track_targets, &ts, &io, &rep, c->d)) return -1;
+        if (crouch(c, &ts, &io)) return -1;
     }
     apply_twists(c);
     return 0;

@@ -685,6 +685,24 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             else
                 for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = carried[k];
         }
+        /* still short: the unedited pose itself may lead into a dead end (an arm captured in an odd
+         * pose); the last try starts from the reference stance's chain */
+        if (r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
+            quat kept[SKEL_MAX_JOINTS];
+            for (int k = 0; k < chain.njoints; k++) {
+                int j = chain.joints[k];
+                kept[k] = rot[j];
+                rot[j] = rig->joints[j].ref;
+            }
+            ik_report neutral;
+            if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &neutral, d) != 0) {
+                free(prev_in);
+                return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
+            }
+            if (neutral.position_error < r.position_error - IK_EDIT_RETRY_CM) r = neutral;
+            else
+                for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = kept[k];
+        }
         prev = f;
         prev_chain = chain;
         if (full) report_worst(&acc, &r);
