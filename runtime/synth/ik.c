@@ -638,7 +638,7 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             continue;
         }
         /* nothing to do where the unedited pose already meets the targets (the ends of blend windows) */
-        ik_report here;
+        ik_report here = {0};
         if (targets_error(targets, nt, gpos, grot, &here) <= (opt ? opt->tolerance_cm : 0.05)) {
             if (full) report_worst(&acc, &here);
             prev = -1;
