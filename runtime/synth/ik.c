@@ -669,7 +669,8 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         /* the carried edit can hold the solver short of a target the unedited pose leads to (a different
          * branch): then the frame is solved afresh and the nearer result kept */
         double tol = opt ? opt->tolerance_cm : 0.05;
-        if (same_chain && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
+        /* retries only where a target has its full weight: blends need not land exactly */
+        if (full && same_chain && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
             quat carried[SKEL_MAX_JOINTS];
             for (int k = 0; k < chain.njoints; k++) {
                 int j = chain.joints[k];
@@ -687,7 +688,7 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         }
         /* still short: the unedited pose itself may lead into a dead end (an arm captured in an odd
          * pose); the last try starts from the reference stance's chain */
-        if (r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
+        if (full && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
             quat kept[SKEL_MAX_JOINTS];
             for (int k = 0; k < chain.njoints; k++) {
                 int j = chain.joints[k];

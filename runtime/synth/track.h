@@ -64,7 +64,8 @@ void track_free(track *t);
 void track_span(const track_set *s, int *first, int *last);
 
 /* ik_frame_targets_fn over a track_set (user): one target per track with
- * weight on frame f; *full when a segment covers f. */
+ * weight on frame f; *full when a segment other than a carried pose (BODY)
+ * covers f (the frames whose targets must be met exactly). */
 int track_targets(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain, ik_target *targets,
                   int *full, diag_sink *d);
 
