@@ -847,15 +847,22 @@ static void keep_above_root(synth_ctx *c, int ref, int f)
 static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name, double *seconds, int *steps)
 {
     double angle = synth_wrap_angle(facing - c->heading), dx = to.x - c->pos.x, dz = to.z - c->pos.z;
-    ik_rig *rig = synth_rig(c);
-    if (!rig) return -1;
+    if (synth_ensure_pose(c)) return -1;
+    /* the legs' ranges relative to the stance the stepping starts from (a plan-wide reference can have a
+     * knee bent the other way, which leaves a foot no room to lift) */
+    ik_rig own;
+    if (ik_rig_init(&own, &c->m->skel, out_trans(c, c->out.n - 1), out_rot(c, c->out.n - 1), c->d)) return -1;
+    ik_rig *rig = &own;
     turn_options o;
     turn_options_default(&o);
     o.step_s = COMPOSE_TURN_STEP_S;
     int n = turn_move_nframes(angle, dx, dz, c->m->fps, &o);
-    if (n < 2) return diag_error(c->d, NULL, 0, 0, "stepping: bad turn %g deg or move %g, %g cm", angle / GEOM_DEG, dx, dz);
     motion mo;
-    if (motion_init(&mo, n, c->nj, c->m->fps)) return diag_error(c->d, NULL, 0, 0, "out of memory");
+    if (n < 2 || motion_init(&mo, n, c->nj, c->m->fps)) {
+        ik_rig_free(&own);
+        return n < 2 ? diag_error(c->d, NULL, 0, 0, "stepping: bad turn %g deg or move %g, %g cm", angle / GEOM_DEG, dx, dz)
+                     : diag_error(c->d, NULL, 0, 0, "out of memory");
+    }
     int base = c->out.n - 1;
     int rc = turn_compose_move(rig, out_trans(c, base), out_rot(c, base), angle, dx, dz, c->m->fps, &o, &mo, NULL,
                                NULL, c->d);
@@ -874,6 +881,7 @@ static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const c
         rc = synth_record(c, ar, name, base, SIDECAR_COMPOSED, 0, NULL);
     }
     motion_free(&mo);
+    ik_rig_free(&own);
     double steps_turn = ceil(fabs(angle / GEOM_DEG) / o.max_step_deg - 1e-9), steps_move = ceil(hypot(dx, dz) / o.max_step_cm - 1e-9);
     *steps = (int)fmax(1, fmax(steps_turn, steps_move));
     *seconds = (n - 1) / c->m->fps;
