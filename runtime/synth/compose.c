@@ -348,13 +348,15 @@ static track_seg seg_make(track_kind kind, int first, int last, vec3 a, vec3 b, 
     return s;
 }
 
-/* The hand's current world position (last output frame). */
-static vec3 hand_now(synth_ctx *c, int side)
+/* The hand's world position on an output frame as synthesised so far. */
+static vec3 hand_at(synth_ctx *c, int side, int f)
 {
     vec3 gp[SKEL_MAX_JOINTS];
-    fk_pose(&c->m->skel, out_trans(c, c->out.n - 1), out_rot(c, c->out.n - 1), gp, NULL);
+    fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), gp, NULL);
     return gp[c->tracks[side].joint];
 }
+
+static vec3 hand_now(synth_ctx *c, int side) { return hand_at(c, side, c->out.n - 1); }
 
 /* Is the hand holding an object it shares with the other hand? */
 static int held_by_both(const synth_ctx *c)
@@ -417,6 +419,14 @@ static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_fir
     if (seg.blend_in < 1) seg.blend_in = 1;
     seg.has_direction = hp->has_dir;
     seg.direction = hp->dir;
+    if (!from_held && seg.first - reach_first > 2) {
+        /* the way in: a minimum-jerk straight line from where the hand is when the reach starts (a
+         * captured reach made for another height would take the hand there by a detour, down to the
+         * floor and back up for a table) */
+        track_seg way = seg_make(TRACK_LINE, reach_first + 1, seg.first - 1, hand_at(c, side, reach_first), seg.a, 1, 0);
+        if (add_seg(c, t, way)) return -1;
+        seg.blend_in = 0;
+    }
     if (add_seg(c, t, seg)) return -1;
     track_seg *ls = track_last(t);
     int from = ls && ls->last >= S ? ls->last + 1 : S;
@@ -429,12 +439,18 @@ static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_fir
     seg = seg_make(TRACK_LINE, C + 1, E, hp->p[SLOT_CONTACT], hp->p[SLOT_END], 0, blend_out);
     seg.has_direction = hp->has_dir;
     seg.direction = hp->dir;
-    if (E < C + 1) {
+    if (E >= C + 1 && add_seg(c, t, seg)) return -1;
+    if (blend_out <= 2) {
         track_seg *l = track_last(t);
         if (l) l->blend_out = blend_out;
         return 0;
     }
-    return add_seg(c, t, seg);
+    /* the way out: straight to where the captured retrieve leaves the hand */
+    int end = E + blend_out;
+    track_seg way = seg_make(TRACK_LINE, E + 1, end - 1, hp->p[SLOT_END], hand_at(c, side, end), 0, 1);
+    track_seg *l = track_last(t);
+    if (l) l->blend_out = 0;
+    return add_seg(c, t, way);
 }
 
 /* ---------------------------------------------------------------- checks */
