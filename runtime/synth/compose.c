@@ -424,6 +424,7 @@ static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_fir
          * captured reach made for another height would take the hand there by a detour, down to the
          * floor and back up for a table) */
         track_seg way = seg_make(TRACK_LINE, reach_first + 1, seg.first - 1, hand_at(c, side, reach_first), seg.a, 1, 0);
+        way.guide = 1;
         if (add_seg(c, t, way)) return -1;
         seg.blend_in = 0;
     }
@@ -448,6 +449,7 @@ static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_fir
     /* the way out: straight to where the captured retrieve leaves the hand */
     int end = E + blend_out;
     track_seg way = seg_make(TRACK_LINE, E + 1, end - 1, hp->p[SLOT_END], hand_at(c, side, end), 0, 1);
+    way.guide = 1;
     track_seg *l = track_last(t);
     if (l) l->blend_out = 0;
     return add_seg(c, t, way);
@@ -1078,7 +1080,7 @@ static int crouch_depths(synth_ctx *c, double *drop, int *wfirst, int *wlast)
         const track *t = &c->tracks[side];
         for (int i = 0; t->joint >= 0 && i < t->nsegs; i++) {
             const track_seg *sg = &t->segs[i];
-            if (sg->kind != TRACK_POINT && sg->kind != TRACK_LINE) continue;
+            if ((sg->kind != TRACK_POINT && sg->kind != TRACK_LINE) || sg->guide) continue;
             double need = 0;
             for (int f = sg->first; f <= sg->last && f < c->out.n; f++) {
                 fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), g, gr);

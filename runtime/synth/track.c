@@ -88,7 +88,7 @@ static double track_at(const track *t, int f, const track_body *body, const vec3
     for (int i = 0; i < t->nsegs; i++) {
         const track_seg *s = &t->segs[i];
         if (f >= s->first && f <= s->last) {
-            *inside = s->kind != TRACK_BODY; /* a carried pose need not land exactly */
+            *inside = s->kind != TRACK_BODY && !s->guide; /* carried poses and ways need not land exactly */
             *out = seg_target(t, seg_point(s, f, body), s->has_direction, s->direction);
             return 1;
         }

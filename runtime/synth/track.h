@@ -30,6 +30,7 @@ typedef struct {
     int has_direction;
     vec3 direction;  /* unit, global: where the track's axis points (a hand's wrist to fingers) */
     int blend_in, blend_out;
+    int guide;       /* a way between targets, not a target: its frames need not land exactly */
 } track_seg;
 
 typedef struct {
@@ -65,7 +66,7 @@ void track_span(const track_set *s, int *first, int *last);
 
 /* ik_frame_targets_fn over a track_set (user): one target per track with
  * weight on frame f; *full when a segment other than a carried pose (BODY)
- * covers f (the frames whose targets must be met exactly). */
+ * or a guide covers f (the frames whose targets must be met exactly). */
 int track_targets(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain, ik_target *targets,
                   int *full, diag_sink *d);
 
