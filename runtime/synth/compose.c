@@ -3,11 +3,14 @@
  *
  * Hand tasks (pick, place, insert, screw) share one timeline:
  *     reach (captured) | middle phase (composed) | retrieve (captured)
- * The reach and retrieve come from the model action whose reach envelope
- * best holds the target — "pickRight", "placeRight", "raiseRight", ... —
- * as captured, mirrored for the other hand, or made symmetric for both
- * hands; the reach's contact label is optimised onto the hand's first
- * target.  The middle phase holds the body still while the hands work:
+ * The reach and retrieve come from a model action — "pickRight",
+ * "placeRight", "raiseRight", ... — as captured, mirrored for the other hand,
+ * or made symmetric for both hands: the REACH_CANDIDATES whose reach envelope
+ * lies nearest the target are optimised (contact label onto the hand's first
+ * target, ankles kept on the floor) and the one coming nearest wins.  Before
+ * it the worker may step on the spot: both hands square up to the targets, a
+ * one-hand target far to the side is faced.  The middle phase settles the
+ * body and holds it while the hands work:
  *     pick, place  COMPOSE_GRASP_S at the grasp (contact in its middle);
  *     insert       a push from start_contact to contact along the approach
  *                  at COMPOSE_PUSH_CM_S (at least COMPOSE_PUSH_MIN_S), then
@@ -19,10 +22,13 @@
  *                  stroke of COMPOSE_TWIST_DEG (within the joint's twist range).
  * Labels: start_contact when the hand reaches its first target, contact (the
  * grasp, the end of the push), end_contact when it leaves.  The hands follow
- * IK tracks (track.h): an approach of COMPOSE_APPROACH_CM along the
+ * IK tracks (track.h): a minimum-jerk straight way in from where the reach
+ * starts the hand (a guide), an approach of COMPOSE_APPROACH_CM along the
  * keyframe's approach direction over COMPOSE_APPROACH_S before the contact,
- * the targets at their labels, smootherstep windows of COMPOSE_BLEND_S to and
- * from the captured motion; a keyframe direction is an aim of the hand's bone.
+ * the targets at their labels, and a straight way out to where the retrieve
+ * leaves the hand; a keyframe direction is an aim of the hand's bone.  Holds
+ * the arms still cannot reach below them make the knees bend (crouch).
+ * Before the worker moves on it steps back to where it stood.
  *
  * Transfer: the body holds; both hands meet at the targets in
  * COMPOSE_TRANSFER_S + COMPOSE_TRANSFER_S_PER_M per metre the farther hand
@@ -55,7 +61,7 @@
 #define COMPOSE_TURN_HAND_S 0.5
 #define COMPOSE_TURN_TOOL_S 0.7
 #define COMPOSE_TWIST_DEG 60.0
-#define COMPOSE_BLEND_S 0.4
+#define COMPOSE_BLEND_S 0.4  /* a carried pose's way from and back to the captured arms */
 #define COMPOSE_TRANSFER_S 0.45
 #define COMPOSE_TRANSFER_S_PER_M 0.8
 #define COMPOSE_TRANSFER_HOLD_S 0.3
@@ -71,8 +77,8 @@
 #define COMPOSE_STEP_BACK_MAX_CM 60.0
 #define COMPOSE_HAND_AZIMUTH_DEG 15.0   /* one hand: the target this far to its side of straight ahead ... */
 #define COMPOSE_TURN_TO_DEG 40.0        /* ... is faced first when it is more than this off */
-#define COMPOSE_SQUARE_UP_DEG 8.0
-#define COMPOSE_SQUARE_SIGMA_CM 2.0   /* how firmly (cm per 1/60 rad) a both-hand reach keeps its facing */      /* both hands: turn to face the targets' middle when askew by more */
+#define COMPOSE_SQUARE_UP_DEG 8.0     /* both hands: turn to face the targets' middle when askew by more */
+#define COMPOSE_SQUARE_SIGMA_CM 2.0   /* how firmly (cm per 1/60 rad) a both-hand reach keeps its facing */
 #define COMPOSE_IK_ITERATIONS 20
 #define COMPOSE_CROUCH_MISS_CM 1.0   /* a hold missed by more, below the hand, ... */
 #define COMPOSE_CROUCH_MARGIN_CM 2.0 /* ... lowers the hips by the shortfall and this much more, */
@@ -83,7 +89,7 @@
 enum { SLOT_START, SLOT_CONTACT, SLOT_END, NSLOTS };
 static const char *const slot_labels[NSLOTS] = {IR_LABEL_START_CONTACT, IR_LABEL_CONTACT, IR_LABEL_END_CONTACT};
 
-static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name, double *seconds, int *steps);
+static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name);
 
 static int frames_of(const synth_ctx *c, double seconds)
 {
@@ -130,18 +136,18 @@ static int collect_keys(const synth_ctx *c, const ir_action *a, hand_keys hk[2])
     return mask;
 }
 
-static const ir_keyframe *first_key(const hand_keys *h)
+/* The slot of a hand's first keyframe, or -1 without any. */
+static int first_slot(const hand_keys *h)
 {
     for (int s = 0; s < NSLOTS; s++)
-        if (h->key[s]) return h->key[s];
-    return NULL;
+        if (h->key[s]) return s;
+    return -1;
 }
 
-static const char *first_label(const hand_keys *h)
+static const ir_keyframe *first_key(const hand_keys *h)
 {
-    for (int s = 0; s < NSLOTS; s++)
-        if (h->key[s]) return slot_labels[s];
-    return slot_labels[0];
+    int s = first_slot(h);
+    return s < 0 ? NULL : h->key[s];
 }
 
 /* A keyframe position with unconstrained components taken from fallback. */
@@ -171,6 +177,20 @@ static int action_hand(const char *action)
     if (n > 5 && strcmp(action + n - 5, "Right") == 0) return 2;
     if (n > 4 && strcmp(action + n - 4, "Both") == 0) return 3;
     return 0;
+}
+
+/* Whether a model action for hands ah (mask 1 left, 2 right, 3 both; 0
+ * none) can serve the hands, and as which variant: as captured, the other
+ * hand's mirrored, a one-hand action made symmetric for both (mirroring
+ * needs mirror_ok). */
+static int serves(int hands, int ah, int mirror_ok, prim_variant *v)
+{
+    if (ah == 0) return 0;
+    if (ah == hands) *v = VARIANT_AS_CAPTURED;
+    else if (hands == 3 && ah != 3) *v = VARIANT_SYMMETRIC;
+    else if (hands != 3 && ah == 3 - hands) *v = VARIANT_MIRRORED;
+    else return 0;
+    return *v == VARIANT_AS_CAPTURED || mirror_ok;
 }
 
 /* The reach primitive of a model action (a start primitive with a contact
@@ -233,11 +253,7 @@ static int choose_reach(synth_ctx *c, const action_run *ar, int hands, const vec
         synth_prims_named(m, act, &rc.set);
         int rp = reach_prim(m, &rc.set);
         if (rp < 0) continue;
-        if (ah == hands) rc.variant = VARIANT_AS_CAPTURED;
-        else if (hands == 3 && ah != 3) rc.variant = VARIANT_SYMMETRIC;
-        else if (hands != 3 && ah == 3 - hands) rc.variant = VARIANT_MIRRORED;
-        else continue;
-        if (rc.variant != VARIANT_AS_CAPTURED && !c->has_mirror) continue;
+        if (!serves(hands, ah, c->has_mirror, &rc.variant)) continue;
         vec3 p;
         if (hands == 3)
             p = rc.variant == VARIANT_SYMMETRIC ? targets[ah == 1 ? 0 : 1] : vec3_lerp(targets[0], targets[1], 0.5);
@@ -462,10 +478,10 @@ static int has_hand_action(const motion_model *m, int hands, int mirror_ok)
     for (int i = 0; i < m->nprims; i++) {
         int ah = action_hand(m->prims[i].action);
         prim_set set;
-        if (ah == 0) continue;
+        prim_variant v;
+        if (!serves(hands, ah, mirror_ok, &v)) continue;
         synth_prims_named(m, m->prims[i].action, &set);
-        if (reach_prim(m, &set) < 0) continue;
-        if (ah == hands || (mirror_ok && (hands == 3 || ah != 3))) return 1;
+        if (reach_prim(m, &set) >= 0) return 1;
     }
     return 0;
 }
@@ -601,9 +617,7 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
         vec3 b = body_point(c, targets[side]);
         double az = atan2(b.x, b.z), want = (side == 0 ? 1 : -1) * COMPOSE_HAND_AZIMUTH_DEG * GEOM_DEG;
         if (fabs(az - want) > COMPOSE_TURN_TO_DEG * GEOM_DEG && hypot(b.x, b.z) > 10.0) {
-            double secs;
-            int steps;
-            if (step_to(c, ar, c->pos, c->heading + az - want, "turnToTarget", &secs, &steps)) return -1;
+            if (step_to(c, ar, c->pos, c->heading + az - want, "turnToTarget")) return -1;
             if (add_composition(c, ar, "composed: steps on the spot to face the target")) return -1;
         }
     }
@@ -616,9 +630,7 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
         double askew = synth_wrap_angle(face - c->heading);
         if (hypot(lr.x, lr.z) > 5.0 && (fabs(askew) > COMPOSE_SQUARE_UP_DEG * GEOM_DEG ||
                                         hypot(stand_at.x - c->pos.x, stand_at.z - c->pos.z) > COMPOSE_STAND_CM)) {
-            double secs;
-            int steps;
-            if (step_to(c, ar, stand_at, face, "squareUp", &secs, &steps)) return -1;
+            if (step_to(c, ar, stand_at, face, "squareUp")) return -1;
             if (add_composition(c, ar, "composed: steps on the spot to face what both hands take")) return -1;
         }
     }
@@ -638,7 +650,7 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
             keys[nkeys].target = ir_point_xyz(targets[s]);
             keys[nkeys].label = IR_LABEL_CONTACT;
             keys[nkeys].has_time = hp[s].first->has_time;
-            keys[nkeys].time_s = hp[s].first->time_s - slot_offset[slot_of(first_label(&hk[s]))] / c->m->fps;
+            keys[nkeys].time_s = hp[s].first->time_s - slot_offset[first_slot(&hk[s])] / c->m->fps;
             nkeys++;
         }
     synth_end stand = {c->pos, c->heading, 1, 0}; /* the retrieve comes back to where the worker stood */
@@ -671,9 +683,7 @@ int compose_run_hand(synth_ctx *c, action_run *ar)
     ir_action_kind nk = ar->next ? ar->next->kind : IR_WAIT;
     int moving_on = !ar->next || nk == IR_WALK || nk == IR_CARRY || nk == IR_SIDESTEP || nk == IR_TURN;
     if (moving_on && (back > COMPOSE_STAND_CM || turned > COMPOSE_STAND_DEG * GEOM_DEG) && back <= COMPOSE_STEP_BACK_MAX_CM) {
-        double secs;
-        int steps;
-        if (step_to(c, ar, stand.pos, stand.facing, "stepBack", &secs, &steps)) return -1;
+        if (step_to(c, ar, stand.pos, stand.facing, "stepBack")) return -1;
         stepped_back = 1;
     }
     int blend_out = c->out.n - 1 - E;
@@ -859,30 +869,28 @@ static void keep_above_root(synth_ctx *c, int ref, int f)
 }
 
 /* Steps on the spot to the hips floor point `to` facing `facing` (radians):
- * turns, short moves (compose_reposition's callers keep them under a step)
- * and stepping back to where the worker stood.  *seconds receives the
- * duration, *steps the step count. */
-static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name, double *seconds, int *steps)
+ * turns, moves shorter than a captured step, squaring up and stepping back
+ * to where the worker stood; recorded as the composed primitive `name`. */
+static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const char *name)
 {
     double angle = synth_wrap_angle(facing - c->heading), dx = to.x - c->pos.x, dz = to.z - c->pos.z;
     if (synth_ensure_pose(c)) return -1;
     /* the legs' ranges relative to the stance the stepping starts from (a plan-wide reference can have a
      * knee bent the other way, which leaves a foot no room to lift) */
-    ik_rig own;
-    if (ik_rig_init(&own, &c->m->skel, out_trans(c, c->out.n - 1), out_rot(c, c->out.n - 1), c->d)) return -1;
-    ik_rig *rig = &own;
+    int base = c->out.n - 1;
+    ik_rig rig;
+    if (ik_rig_init(&rig, &c->m->skel, out_trans(c, base), out_rot(c, base), c->d)) return -1;
     turn_options o;
     turn_options_default(&o);
     o.step_s = COMPOSE_TURN_STEP_S;
     int n = turn_move_nframes(angle, dx, dz, c->m->fps, &o);
     motion mo;
     if (n < 2 || motion_init(&mo, n, c->nj, c->m->fps)) {
-        ik_rig_free(&own);
+        ik_rig_free(&rig);
         return n < 2 ? diag_error(c->d, NULL, 0, 0, "stepping: bad turn %g deg or move %g, %g cm", angle / GEOM_DEG, dx, dz)
                      : diag_error(c->d, NULL, 0, 0, "out of memory");
     }
-    int base = c->out.n - 1;
-    int rc = turn_compose_move(rig, out_trans(c, base), out_rot(c, base), angle, dx, dz, c->m->fps, &o, &mo, NULL,
+    int rc = turn_compose_move(&rig, out_trans(c, base), out_rot(c, base), angle, dx, dz, c->m->fps, &o, &mo, NULL,
                                NULL, c->d);
     if (!rc && synth_reserve(c, base + n)) rc = diag_error(c->d, NULL, 0, 0, "out of memory");
     if (!rc) {
@@ -899,10 +907,7 @@ static int step_to(synth_ctx *c, action_run *ar, vec3 to, double facing, const c
         rc = synth_record(c, ar, name, base, SIDECAR_COMPOSED, 0, NULL);
     }
     motion_free(&mo);
-    ik_rig_free(&own);
-    double steps_turn = ceil(fabs(angle / GEOM_DEG) / o.max_step_deg - 1e-9), steps_move = ceil(hypot(dx, dz) / o.max_step_cm - 1e-9);
-    *steps = (int)fmax(1, fmax(steps_turn, steps_move));
-    *seconds = (n - 1) / c->m->fps;
+    ik_rig_free(&rig);
     return rc;
 }
 
@@ -913,30 +918,22 @@ int compose_run_turn(synth_ctx *c, action_run *ar)
     const ir_constraint *tc = synth_find_trajectory(c, ar->a);
     if (tc && tc->traj.has_end_facing)
         angle += synth_wrap_angle(tc->traj.end_facing_deg * GEOM_DEG - c->heading - angle);
-    if (fabs(angle) > GEOM_PI) {
-        /* beyond half a turn: in two parts (stepping composes the shorter way round) */
-        double secs;
-        int steps;
-        if (step_to(c, ar, c->pos, c->heading + 0.5 * angle, "turnInPlace", &secs, &steps)) return -1;
-        angle *= 0.5;
-    }
-    double secs;
-    int steps;
-    if (step_to(c, ar, c->pos, c->heading + angle, "turnInPlace", &secs, &steps)) return -1;
-    char text[160];
-    snprintf(text, sizeof text, "composed: stepping in place (the capture has no turn on the spot), legs by IK with "
-             "the feet planted");
-    return add_composition(c, ar, text);
+    /* beyond half a turn: in two parts (stepping takes the shorter way round) */
+    if (fabs(angle) > GEOM_PI && step_to(c, ar, c->pos, c->heading + 0.5 * angle, "turnInPlace")) return -1;
+    if (fabs(angle) > GEOM_PI) angle *= 0.5;
+    if (step_to(c, ar, c->pos, c->heading + angle, "turnInPlace")) return -1;
+    return add_composition(c, ar, "composed: stepping in place (the capture has no turn on the spot), legs by IK "
+                                  "with the feet planted");
 }
 
 int compose_reposition(synth_ctx *c, action_run *ar, vec3 to, double facing)
 {
-    double secs;
-    int steps;
-    if (step_to(c, ar, to, facing, "stepOnTheSpot", &secs, &steps)) return -1;
+    double dist = hypot(to.x - c->pos.x, to.z - c->pos.z);
+    int base = c->out.n > 0 ? c->out.n - 1 : 0;
+    if (step_to(c, ar, to, facing, "stepOnTheSpot")) return -1;
     char text[200];
-    snprintf(text, sizeof text, "composed: %d step(s) on the spot over %.0f cm, %.2f s (shorter than a captured step), "
-             "legs by IK with the feet planted", steps, hypot(to.x - c->pos.x, to.z - c->pos.z), secs);
+    snprintf(text, sizeof text, "composed: stepping on the spot over %.0f cm in %.2f s (shorter than a captured "
+             "step), legs by IK with the feet planted", dist, (c->out.n - 1 - base) / c->m->fps);
     return add_composition(c, ar, text);
 }
 
@@ -1048,7 +1045,7 @@ typedef struct {
 static int crouch_targets(void *user, int f, const vec3 *gpos, const quat *grot, ik_chain *chain, ik_target *targets,
                           int *full, diag_sink *d)
 {
-    (void)gpos, (void)grot;
+    (void)gpos, (void)grot, (void)d; /* the targets are the feet's places before the hips went down */
     const crouch_legs *cl = user;
     *chain = cl->legs;
     *full = 1;
@@ -1060,7 +1057,6 @@ static int crouch_targets(void *user, int f, const vec3 *gpos, const quat *grot,
         targets[k].has_orientation = 1;
         targets[k].orientation = cl->rot[(size_t)(f - cl->first) * 2 + k];
     }
-    (void)d;
     return 2;
 }
 
@@ -1073,7 +1069,6 @@ static int crouch_depths(synth_ctx *c, double *drop, int *wfirst, int *wlast)
 {
     int ramp = frames_of(c, COMPOSE_CROUCH_RAMP_S), any = 0;
     vec3 g[SKEL_MAX_JOINTS];
-    quat gr[SKEL_MAX_JOINTS];
     *wfirst = c->out.n;
     *wlast = -1;
     for (int side = 0; side < 2; side++) {
@@ -1083,11 +1078,9 @@ static int crouch_depths(synth_ctx *c, double *drop, int *wfirst, int *wlast)
             if ((sg->kind != TRACK_POINT && sg->kind != TRACK_LINE) || sg->guide) continue;
             double need = 0;
             for (int f = sg->first; f <= sg->last && f < c->out.n; f++) {
-                fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), g, gr);
-                track_body body = body_of(c, g, gr);
+                fk_pose(&c->m->skel, out_trans(c, f), out_rot(c, f), g, NULL);
                 double u = sg->last > sg->first ? (double)(f - sg->first) / (sg->last - sg->first) : 1.0;
                 vec3 want = sg->kind == TRACK_LINE ? vec3_lerp(sg->a, sg->b, ik_blend_weight(u)) : sg->a;
-                (void)body;
                 double miss = vec3_dist(g[t->joint], want), below = g[t->joint].y - want.y;
                 if (miss > COMPOSE_CROUCH_MISS_CM && below > 0) need = fmax(need, below + COMPOSE_CROUCH_MARGIN_CM);
             }

@@ -583,6 +583,27 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
 #define IK_EDIT_CARRY 0.8
 #define IK_EDIT_RETRY_CM 0.5
 
+/* Solves the pose again with the chain starting from start (joint-indexed)
+ * and keeps that solution when it comes nearer the targets than *r by more
+ * than margin_cm (*r then becomes its report); otherwise rot stays as it was. */
+static int solve_from(const ik_rig *rig, const ik_chain *chain, const ik_target *targets, int nt,
+                      const ik_options *opt, const vec3 *trans, quat *rot, const quat *start, double margin_cm,
+                      ik_report *r, diag_sink *d)
+{
+    quat kept[IK_MAX_CHAIN];
+    for (int k = 0; k < chain->njoints; k++) {
+        int j = chain->joints[k];
+        kept[k] = rot[j];
+        rot[j] = start[j];
+    }
+    ik_report again;
+    if (ik_solve_pose(rig, chain, targets, nt, opt, trans, rot, &again, d) != 0) return -1;
+    if (again.position_error < r->position_error - margin_cm) *r = again;
+    else
+        for (int k = 0; k < chain->njoints; k++) rot[chain->joints[k]] = kept[k];
+    return 0;
+}
+
 static int vec3_same(vec3 a, vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
 static int same_targets(const ik_target *a, const ik_target *b, int na, int nb)
@@ -666,43 +687,21 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             free(prev_in);
             return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
         }
-        /* the carried edit can hold the solver short of a target the unedited pose leads to (a different
-         * branch): then the frame is solved afresh and the nearer result kept */
+        /* retries where a target has its full weight (blends need not land exactly) while it is missed:
+         * the carried edit can hold the solver short of a target the unedited pose leads to (a different
+         * branch), and the unedited pose itself can lead into a dead end (an arm captured in an odd pose),
+         * so the frame is solved afresh from it, then from the reference stance's chain */
         double tol = opt ? opt->tolerance_cm : 0.05;
-        /* retries only where a target has its full weight: blends need not land exactly */
-        if (full && same_chain && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
-            quat carried[SKEL_MAX_JOINTS];
-            for (int k = 0; k < chain.njoints; k++) {
-                int j = chain.joints[k];
-                carried[k] = rot[j];
-                rot[j] = prev_in[j];
-            }
-            ik_report fresh;
-            if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &fresh, d) != 0) {
+        quat ref[SKEL_MAX_JOINTS];
+        for (int k = 0; k < chain.njoints; k++) ref[chain.joints[k]] = rig->joints[chain.joints[k]].ref;
+        const quat *starts[2] = {same_chain ? prev_in : NULL, ref};
+        for (int t = 0; t < 2; t++) {
+            if (!full || !starts[t] || r.position_error <= fmax(IK_EDIT_RETRY_CM, tol)) continue;
+            if (solve_from(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, starts[t], t ? IK_EDIT_RETRY_CM : 0,
+                           &r, d)) {
                 free(prev_in);
                 return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
             }
-            if (fresh.position_error < r.position_error) r = fresh;
-            else
-                for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = carried[k];
-        }
-        /* still short: the unedited pose itself may lead into a dead end (an arm captured in an odd
-         * pose); the last try starts from the reference stance's chain */
-        if (full && r.position_error > fmax(IK_EDIT_RETRY_CM, tol)) {
-            quat kept[SKEL_MAX_JOINTS];
-            for (int k = 0; k < chain.njoints; k++) {
-                int j = chain.joints[k];
-                kept[k] = rot[j];
-                rot[j] = rig->joints[j].ref;
-            }
-            ik_report neutral;
-            if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &neutral, d) != 0) {
-                free(prev_in);
-                return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
-            }
-            if (neutral.position_error < r.position_error - IK_EDIT_RETRY_CM) r = neutral;
-            else
-                for (int k = 0; k < chain.njoints; k++) rot[chain.joints[k]] = kept[k];
         }
         prev = f;
         prev_chain = chain;

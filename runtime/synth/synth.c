@@ -2217,11 +2217,12 @@ static int label_contacts(const synth_ctx *c, const placed_prim *pl, int side, u
 }
 
 /* A label's contact lasts to the toe-off, but the ankle rolls forward over
- * the toes once the heel rises: frames where the ankle is more than
+ * the toes once the heel rises: frames where a leg's ankle is more than
  * height_cm above its lowest in the motion are not pinned. */
-static int drop_raised(synth_ctx *c, const motion *m, int ankle, double height_cm, unsigned char *contact)
+static int drop_raised(synth_ctx *c, const motion *m, const footlock_leg legs[2], double height_cm,
+                       unsigned char *const contact[2])
 {
-    double *y = malloc((size_t)m->nframes * sizeof *y), lowest = HUGE_VAL;
+    double *y = malloc((size_t)m->nframes * 2 * sizeof *y), lowest[2] = {HUGE_VAL, HUGE_VAL};
     vec3 *g = malloc((size_t)c->nj * sizeof *g);
     if (!y || !g) {
         free(y);
@@ -2230,11 +2231,14 @@ static int drop_raised(synth_ctx *c, const motion *m, int ankle, double height_c
     }
     for (int f = 0; f < m->nframes; f++) {
         fk_frame(&c->m->skel, m, f, g, NULL);
-        y[f] = g[ankle].y;
-        if (y[f] < lowest) lowest = y[f];
+        for (int s = 0; s < 2; s++) {
+            y[2 * f + s] = g[legs[s].ankle].y;
+            lowest[s] = fmin(lowest[s], y[2 * f + s]);
+        }
     }
     for (int f = 0; f < m->nframes; f++)
-        if (y[f] > lowest + height_cm) contact[f] = 0;
+        for (int s = 0; s < 2; s++)
+            if (y[2 * f + s] > lowest[s] + height_cm) contact[s][f] = 0;
     free(y);
     free(g);
     return 0;
@@ -2260,8 +2264,8 @@ static int lock_feet(synth_ctx *c)
     for (int side = 0; !rc && side < 2; side++) {
         rc = footlock_detect(&c->m->skel, &view, &legs[side], &fo, contact[side], c->d);
         for (int i = 0; !rc && i < c->nplaced; i++) label_contacts(c, &c->placed[i], side, contact[side]);
-        if (!rc) rc = drop_raised(c, &view, legs[side].ankle, fo.height_cm, contact[side]);
     }
+    if (!rc) rc = drop_raised(c, &view, legs, fo.height_cm, contact);
     footlock_report rep;
     if (!rc) rc = footlock_apply(&c->m->skel, &view, legs, 2, (const unsigned char *const *)contact, &fo, &rep, c->d);
     free(contact[0]);
