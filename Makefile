@@ -153,9 +153,9 @@ check: deps
 # ---------------------------------------------------------------- model, demo, bench
 MODEL := build/models/default.model
 
-# The default model, trained from the capture when missing (or the manifest changed).
+# The default model, trained from the capture when missing (or the manifest or a joint map changed).
 model: $(MODEL)
-$(MODEL): examples/models/default.train
+$(MODEL): examples/models/default.train $(wildcard examples/models/*.map)
 	@$(MAKE) --no-print-directory B=build/rel all
 	@mkdir -p $(@D)
 	build/rel/motionc train $< -o $@ --mocap $(MOCAP) --quiet

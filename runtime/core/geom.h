@@ -128,6 +128,17 @@ static inline quat quat_between(vec3 a, vec3 b)
     return quat_normalize(quat_make(1 + d, c.x, c.y, c.z));
 }
 
+/* The twist of q about a unit axis (swing-twist decomposition q = swing * twist
+ * with the twist about the axis): the rotation about the axis nearest q.  The
+ * identity when q turns the axis half round (no twist is defined). */
+static inline quat quat_twist(quat q, vec3 axis)
+{
+    double p = q.x * axis.x + q.y * axis.y + q.z * axis.z;
+    quat t = quat_make(q.w, axis.x * p, axis.y * p, axis.z * p);
+    double l = sqrt(quat_dot(t, t));
+    return l > 1e-9 ? quat_scale(t, 1.0 / l) : quat_identity();
+}
+
 /* ------------------------------------------------------------------ mat3 */
 static inline mat3 quat_to_mat3(quat q)
 {

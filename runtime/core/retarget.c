@@ -15,6 +15,8 @@ void joint_map_free(joint_map *map)
     free(map->dst);
     free(map->line);
     free(map->name);
+    free(map->hinge);
+    free(map->hinge_line);
     memset(map, 0, sizeof *map);
 }
 
@@ -60,6 +62,47 @@ static int map_grow(joint_map *map, int *cap)
     return 0;
 }
 
+#define HINGE_KEYWORD "hinge:"
+
+/* The target joints of a "hinge: A B ..." line (p just after the keyword). */
+static int parse_hinges(joint_map *map, const char *name, const char *ls, const char *p, int line, diag_sink *d)
+{
+    int before = map->nhinges;
+    for (;;) {
+        while (is_blank(*p)) p++;
+        if (ends_token(*p)) break;
+        const char *start = p;
+        for (; !ends_token(*p); p++)
+            if ((unsigned char)*p < 0x20 || *p == 0x7f)
+                return map_error(d, name, ls, line, (int)(p - ls) + 1, 1, "unexpected control character 0x%02x",
+                                 (unsigned char)*p);
+        size_t len = (size_t)(p - start);
+        if (len >= SKEL_NAME_MAX)
+            return map_error(d, name, ls, line, (int)(start - ls) + 1, (int)len, "joint name longer than %d characters",
+                             SKEL_NAME_MAX - 1);
+        if (map->nhinges == SKEL_MAX_JOINTS)
+            return map_error(d, name, ls, line, (int)(start - ls) + 1, (int)len, "more than %d hinges",
+                             SKEL_MAX_JOINTS);
+        if (!map->hinge) {
+            map->hinge = malloc(SKEL_MAX_JOINTS * sizeof *map->hinge);
+            map->hinge_line = malloc(SKEL_MAX_JOINTS * sizeof *map->hinge_line);
+            if (!map->hinge || !map->hinge_line) return diag_error(d, name, line, 0, "out of memory");
+        }
+        char *h = map->hinge[map->nhinges];
+        memcpy(h, start, len);
+        h[len] = 0;
+        for (int i = 0; i < map->nhinges; i++)
+            if (strcmp(map->hinge[i], h) == 0)
+                return map_error(d, name, ls, line, (int)(start - ls) + 1, (int)len,
+                                 "hinge '%s' is already declared on line %d", h, map->hinge_line[i]);
+        map->hinge_line[map->nhinges++] = line;
+    }
+    if (map->nhinges == before)
+        return map_error(d, name, ls, line, (int)(p - ls) + 1, 1, "expected target joint names after '%s'",
+                         HINGE_KEYWORD);
+    return 0;
+}
+
 int joint_map_parse(const char *name, const char *text, joint_map *map, diag_sink *d)
 {
     memset(map, 0, sizeof *map);
@@ -71,7 +114,12 @@ int joint_map_parse(const char *name, const char *text, joint_map *map, diag_sin
         size_t len[3] = {0};
         int ntok = 0;
         const char *p = ls;
-        while (*p && *p != '\n' && *p != '#' && ntok < 3) {
+        while (is_blank(*p)) p++;
+        if (strncmp(p, HINGE_KEYWORD, strlen(HINGE_KEYWORD)) == 0 && ends_token(p[strlen(HINGE_KEYWORD)])) {
+            if (parse_hinges(map, name, ls, p + strlen(HINGE_KEYWORD), line, d)) goto fail;
+            ntok = -1;
+        }
+        while (ntok >= 0 && *p && *p != '\n' && *p != '#' && ntok < 3) {
             if (is_blank(*p)) {
                 p++;
                 continue;
@@ -271,6 +319,8 @@ typedef struct {
     quat align[SKEL_MAX_JOINTS];  /* target joint: A_j */
     quat ref_local[SKEL_MAX_JOINTS]; /* target joint: local rotation in the reference pose */
     int is_foot[SKEL_MAX_JOINTS]; /* source joint is a foot joint */
+    int hinge_line[SKEL_MAX_JOINTS]; /* target joint: its hinge declaration's line, 0 */
+    int roll_to[SKEL_MAX_JOINTS];    /* target joint: the hinge whose bone carries its roll, -1 */
     int pelvis;                   /* target joint mapped from the source root */
     double scale;                 /* target units per source unit for the root path */
     double dst_clearance;         /* target foot joints' lowest height in the reference frame */
@@ -284,6 +334,25 @@ static int mapped_ancestor(const skeleton *s, const int *mapped, int j)
     for (int a = s->joints[j].parent; a >= 0; a = s->joints[a].parent)
         if (mapped[a] >= 0) return a;
     return -1;
+}
+
+/* The one child of target joint j with a bone (-1 when none or several), and
+ * j's bone direction in its local frame (to that child, else to its End Site). */
+static int bone_of(const skeleton *s, int j, vec3 *axis)
+{
+    int child = -1, n = 0;
+    for (int c = j + 1; c < s->njoints; c++)
+        if (s->joints[c].parent == j && vec3_len(s->joints[c].offset) >= MIN_BONE) {
+            child = c;
+            n++;
+        }
+    if (n > 1) return -2;
+    if (n == 1) *axis = vec3_norm(s->joints[child].offset);
+    else if (s->joints[j].has_end_site && vec3_len(s->joints[j].end_site) >= MIN_BONE)
+        *axis = vec3_norm(s->joints[j].end_site);
+    else
+        return -2;
+    return child;
 }
 
 /* Resolves names and checks that the two mapped sub-hierarchies agree. */
@@ -308,6 +377,18 @@ static int resolve_map(const skeleton *src, const skeleton *dst, const joint_map
         return diag_error(d, map->name, 0, 0, "the source root '%s' is not mapped (it carries the translation)",
                           src->joints[0].name);
     p->pelvis = p->dst_of[0];
+    for (int i = 0; i < map->nhinges; i++) {
+        int t = skel_find(dst, map->hinge[i]), above = t >= 0 ? dst->joints[t].parent : -1;
+        vec3 axis;
+        if (t < 0)
+            return diag_error(d, map->name, map->hinge_line[i], 0, "hinge '%s' is not a joint of the target skeleton",
+                              map->hinge[i]);
+        if (p->src_of[t] < 0 || above < 0 || p->src_of[above] < 0 || bone_of(dst, above, &axis) != t)
+            return diag_error(d, map->name, map->hinge_line[i], 0,
+                              "hinge '%s' needs to be mapped, below a mapped joint whose bone ends at it alone",
+                              map->hinge[i]);
+        p->hinge_line[t] = map->hinge_line[i];
+    }
     for (int t = 0; t < dst->njoints; t++) {
         int s = p->src_of[t];
         if (s < 0) continue;
@@ -535,6 +616,121 @@ static int build_plan(const skeleton *src, const skeleton *dst, const motion *ds
     return 0;
 }
 
+/* ---- limb rolls
+ *
+ * Rest poses fix the bones' directions but not their roll about themselves: a
+ * T-pose's straight arm does not say which way its elbow bends.  Global
+ * rotation transfer keeps the source's roll, so where the two skeletons' rest
+ * rolls differ the target's elbow bends about a wrong axis of its upper arm
+ * (tens of degrees out of the hinge plane, while every joint position is
+ * right).  The roll is therefore taken from the motion: the source's hinge
+ * axis is the principal axis of the hinge joint's rotations over the clip, the
+ * target's is the bend of its reference frame, and the limb from the bone
+ * above the hinge down is rolled about its own bones (which moves no joint)
+ * until the two axes agree.  Then, frame by frame, the roll of the limb's end
+ * (hand) about the bone it hangs from moves into that bone: a forearm turns,
+ * a wrist does not (ASF keeps the forearm's turn in the wrist). */
+#define HINGE_MIN_BEND (10 * GEOM_DEG)  /* a reference limb bent less shows no hinge plane */
+#define HINGE_MIN_SWEEP (20 * GEOM_DEG) /* a source hinge bending less shows no axis */
+#define HINGE_MIN_SHARE 0.8             /* of the hinge's rotation energy about its principal axis */
+#define HINGE_MIN_OFF_BONE 0.3          /* sine between a hinge axis and the bone it turns about */
+#define ROLL_COLLINEAR_COS 0.85         /* bones within about 30 degrees roll together */
+
+/* The source hinge's axis in the frame of the bone above it: the principal
+ * axis of its rotations from the rest pose over the clip, signed the way it
+ * mostly bends.  0 when the clip shows no clear hinge. */
+static int source_hinge_axis(const skeleton *src, const motion *m, const quat *rest_rot, int above, int hinge,
+                             vec3 *axis)
+{
+    double cov[4][4] = {{0}}, sweep = 0;
+    vec3 sum = vec3_zero();
+    vec3 pos[SKEL_MAX_JOINTS];
+    quat rot[SKEL_MAX_JOINTS];
+    quat rest = quat_mul(quat_conj(rest_rot[above]), rest_rot[hinge]);
+    for (int f = 0; f < m->nframes; f++) {
+        fk_frame(src, m, f, pos, rot);
+        quat rel = quat_mul(quat_mul(quat_conj(rot[above]), rot[hinge]), quat_conj(rest));
+        vec3 v = vec3_scale(quat_log(rel), 2.0);
+        sweep = fmax(sweep, vec3_len(v));
+        sum = vec3_add(sum, v);
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) cov[r][c] += vec3_get(v, r) * vec3_get(v, c);
+    }
+    double trace = cov[0][0] + cov[1][1] + cov[2][2];
+    if (sweep < HINGE_MIN_SWEEP || !(trace > 0)) return 0;
+    double work[4][4], e[4];
+    memcpy(work, cov, sizeof work);
+    sym4_top_eigenvector(work, e); /* diagonalises work in place */
+    vec3 a = vec3_norm(vec3_make(e[0], e[1], e[2]));
+    double along = 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) along += vec3_get(a, r) * cov[r][c] * vec3_get(a, c);
+    if (along < HINGE_MIN_SHARE * trace) return 0;
+    *axis = vec3_dot(sum, a) < 0 ? vec3_scale(a, -1) : a;
+    return 1;
+}
+static int mapped_below(const skeleton *s, const retarget_plan *p, int j)
+{
+    for (int k = j + 1; k < s->njoints; k++)
+        if (p->src_of[k] >= 0)
+            for (int a = s->joints[k].parent; a >= 0; a = s->joints[a].parent)
+                if (a == j) return 1;
+    return 0;
+}
+
+/* Rolls every hinge limb of the target so that its hinge axis is the source's
+ * (see above) and records the limb ends that pass their roll up. */
+static void align_limb_rolls(const skeleton *src, const motion *m, const skeleton *dst, const motion *dst_ref,
+                             retarget_plan *p)
+{
+    vec3 trans[SKEL_MAX_JOINTS], pos[SKEL_MAX_JOINTS], ref_pos[SKEL_MAX_JOINTS], aligned_pos[SKEL_MAX_JOINTS];
+    quat local[SKEL_MAX_JOINTS], src_rest[SKEL_MAX_JOINTS], ref_rot[SKEL_MAX_JOINTS], aligned_rot[SKEL_MAX_JOINTS];
+    rest_pose(src, trans, local);
+    fk_pose(src, trans, local, pos, src_rest);
+    /* the target's own reference frame shows its bends; posed like the source's
+     * rest, it shows which bones continue each other */
+    rest_pose(dst, trans, local);
+    if (dst_ref) memcpy(local, motion_rot(dst_ref, 0), (size_t)dst->njoints * sizeof *local);
+    fk_pose(dst, trans, local, ref_pos, ref_rot);
+    fk_pose(dst, trans, p->ref_local, aligned_pos, aligned_rot);
+    for (int j = 0; j < SKEL_MAX_JOINTS; j++) p->roll_to[j] = -1;
+    for (int t = 0; t < dst->njoints; t++) {
+        if (!p->hinge_line[t]) continue;
+        int above = dst->joints[t].parent;
+        vec3 b, bt;
+        bone_of(dst, above, &b);
+        int end = bone_of(dst, t, &bt);
+        if (end == -2) continue;
+        if (end >= 0 && p->src_of[end] >= 0 && !mapped_below(dst, p, end)) p->roll_to[end] = t;
+        vec3 hs;
+        if (!source_hinge_axis(src, m, src_rest, p->src_of[above], p->src_of[t], &hs)) continue;
+        vec3 up = vec3_norm(vec3_sub(ref_pos[t], ref_pos[above])), down = quat_rotate(ref_rot[t], bt);
+        vec3 bend = vec3_cross(up, down);
+        if (atan2(vec3_len(bend), vec3_dot(up, down)) < HINGE_MIN_BEND) continue;
+        vec3 ht = quat_rotate(quat_conj(ref_rot[above]), vec3_norm(bend));
+        vec3 x = quat_rotate(quat_conj(p->align[above]), hs);
+        ht = vec3_sub(ht, vec3_scale(b, vec3_dot(ht, b)));
+        x = vec3_sub(x, vec3_scale(b, vec3_dot(x, b)));
+        if (vec3_len(ht) < HINGE_MIN_OFF_BONE || vec3_len(x) < HINGE_MIN_OFF_BONE) continue;
+        double roll = atan2(vec3_dot(b, vec3_cross(ht, x)), vec3_dot(ht, x));
+        /* the bone above the hinge, then each bone continuing it */
+        int j = above, next = t;
+        vec3 axis = b;
+        for (;;) {
+            p->align[j] = quat_normalize(quat_mul(p->align[j], quat_from_axis_angle(axis, roll)));
+            vec3 next_axis;
+            if (next < 0 || p->src_of[next] < 0) break;
+            int after = bone_of(dst, next, &next_axis);
+            if (after == -2 || vec3_dot(quat_rotate(aligned_rot[j], axis), quat_rotate(aligned_rot[next], next_axis)) <
+                                   ROLL_COLLINEAR_COS)
+                break;
+            j = next;
+            next = after;
+            axis = next_axis;
+        }
+    }
+}
+
 /* One frame; the pelvis follows the scaled source root, the floor comes later. */
 static void retarget_frame(const skeleton *src, const motion *m, int f, const skeleton *dst, const retarget_plan *p,
                            motion *out)
@@ -559,6 +755,13 @@ static void retarget_frame(const skeleton *src, const motion *m, int f, const sk
             trans[t] = quat_rotate(quat_conj(gp), vec3_sub(vec3_scale(spos[0], p->scale), pp));
         }
         pos[t] = vec3_add(pp, quat_rotate(gp, trans[t]));
+    }
+    for (int h = 0; h < dst->njoints; h++) { /* limb ends pass their roll up (no joint moves) */
+        int t = p->roll_to[h];
+        if (t < 0) continue;
+        quat roll = quat_twist(quat_mul(rot[h], quat_conj(p->ref_local[h])), vec3_norm(dst->joints[h].offset));
+        rot[t] = quat_hemisphere(quat_normalize(quat_mul(rot[t], roll)), prev[t]);
+        rot[h] = quat_hemisphere(quat_normalize(quat_mul(quat_conj(roll), rot[h])), prev[h]);
     }
 }
 
@@ -599,6 +802,7 @@ int retarget_motion_ref(const skeleton *src_skel, const motion *src, const skele
     retarget_plan *p = calloc(1, sizeof *p);
     if (!p) return diag_error(d, name, 0, 0, "out of memory");
     int rc = build_plan(src_skel, dst_skel, dst_ref, map, p, d);
+    if (rc == 0) align_limb_rolls(src_skel, src, dst_skel, dst_ref, p);
     if (rc == 0 && motion_init(out, src->nframes, dst_skel->njoints, src->fps)) {
         rc = diag_error(d, name, 0, 0, "out of memory for %d frames", src->nframes);
     }

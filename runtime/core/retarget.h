@@ -43,10 +43,19 @@ typedef struct {
     char (*dst)[SKEL_NAME_MAX];
     int *line;  /* [count] line of each pair in the map text, for diagnostics */
     char *name; /* the map text's name (file) used in diagnostics */
+    int nhinges;
+    char (*hinge)[SKEL_NAME_MAX]; /* [nhinges] target joints declared hinges */
+    int *hinge_line;              /* [nhinges] their lines */
 } joint_map;
 
 /* Text format: one "SOURCE_JOINT TARGET_JOINT" pair per line, '#' starts a
  * comment, blank lines are ignored.  Each joint appears at most once per side.
+ * A line "hinge: T1 T2 ..." declares target joints hinges (elbows, knees):
+ * each must be mapped, below a mapped joint whose bone ends at it alone.  A
+ * hinge's limb is rolled about its bones until it bends about the axis the
+ * source bends it about, and when the hinge's bone ends at a joint with none
+ * mapped below it (a hand), that joint's roll moves into the hinge's bone
+ * (forearms turn, wrists do not); see retarget.c.
  * On failure the map is left empty (joint_map_free on it is harmless). */
 int joint_map_read_file(const char *path, joint_map *map, diag_sink *d);
 int joint_map_parse(const char *name, const char *text, joint_map *map, diag_sink *d);

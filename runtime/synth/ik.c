@@ -147,22 +147,29 @@ void ik_rig_free(ik_rig *rig)
     memset(rig, 0, sizeof *rig);
 }
 
+/* Swing-twist: q_ref^-1 q = swing * twist, the twist about the bone (axis 0)
+ * and the swing a rotation vector across it (axes 1 and 2). */
 vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
 {
     const ik_joint *jt = &rig->joints[j];
-    vec3 v = vec3_scale(quat_log(quat_mul(quat_conj(jt->ref), quat_normalize(local))), 2.0);
-    return vec3_make(vec3_dot(v, jt->axis[0]), vec3_dot(v, jt->axis[1]), vec3_dot(v, jt->axis[2]));
+    quat d = quat_mul(quat_conj(jt->ref), quat_normalize(local));
+    quat twist = quat_twist(d, jt->axis[0]);
+    if (twist.w < 0) twist = quat_neg(twist);
+    double turn = 2 * atan2(twist.x * jt->axis[0].x + twist.y * jt->axis[0].y + twist.z * jt->axis[0].z, twist.w);
+    vec3 swing = vec3_scale(quat_log(quat_mul(d, quat_conj(twist))), 2.0);
+    return vec3_make(turn, vec3_dot(swing, jt->axis[1]), vec3_dot(swing, jt->axis[2]));
 }
 
-static vec3 coords_to_rotvec(const ik_joint *jt, vec3 c)
+static vec3 swing_vector(const ik_joint *jt, vec3 c)
 {
-    return vec3_add(vec3_add(vec3_scale(jt->axis[0], c.x), vec3_scale(jt->axis[1], c.y)), vec3_scale(jt->axis[2], c.z));
+    return vec3_add(vec3_scale(jt->axis[1], c.y), vec3_scale(jt->axis[2], c.z));
 }
 
 quat ik_joint_rotation(const ik_rig *rig, int j, vec3 coords)
 {
     const ik_joint *jt = &rig->joints[j];
-    return quat_mul(jt->ref, quat_exp(vec3_scale(coords_to_rotvec(jt, coords), 0.5)));
+    quat swing = quat_exp(vec3_scale(swing_vector(jt, coords), 0.5));
+    return quat_mul(jt->ref, quat_mul(swing, quat_from_axis_angle(jt->axis[0], coords.x)));
 }
 
 /* Right Jacobian of the rotation-vector exponential applied to x:
@@ -282,15 +289,18 @@ static int ik_residuals(void *user, const double *const *params, double *r, doub
     pose_from_coords(pr, c);
     double *J = jac ? jac[0] : NULL;
     int row = 0;
-    /* global rotation axes of every coordinate, for the Jacobian */
+    /* global rotation axes of every coordinate, for the Jacobian: the twist
+     * turns about the bone as posed, the swing coordinates about their axes
+     * (through the exponential's right Jacobian) in the frame before the twist */
     vec3 omega[IK_MAX_CHAIN][3];
     if (J) {
         for (int k = 0; k < n; k++) {
             int j = pr->chain->joints[k];
             const ik_joint *jt = &pr->rig->joints[j];
-            vec3 v = coords_to_rotvec(jt, vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
-            for (int i = 0; i < 3; i++)
-                omega[k][i] = quat_rotate(pr->grot[j], right_jacobian_apply(v, jt->axis[i]));
+            vec3 w = swing_vector(jt, vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
+            quat untwisted = quat_mul(pr->grot[j], quat_from_axis_angle(jt->axis[0], -c[3 * k]));
+            omega[k][0] = quat_rotate(pr->grot[j], jt->axis[0]);
+            for (int i = 1; i < 3; i++) omega[k][i] = quat_rotate(untwisted, right_jacobian_apply(w, jt->axis[i]));
         }
     }
     for (int ti = 0; ti < pr->ntargets; ti++) {

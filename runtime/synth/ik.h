@@ -2,16 +2,20 @@
  *
  * Each free joint's local rotation is parameterised relative to a reference
  * standing pose (arms hanging, looking ahead — e.g. a Bandai-Namco clip's
- * first frame) as
- *     q = q_ref * exp(c0 * a + c1 * b1 + c2 * b2)        (rotation vector)
- * in an anatomical frame of the joint built from that pose:
+ * first frame) by swing and twist,
+ *     q = q_ref * exp(c1 * b1 + c2 * b2) * rot(a, c0)
+ * (a twist c0 about the bone, then a swing across it: a rotation vector c1, c2
+ * at right angles to the bone), in an anatomical frame of the joint built from
+ * that pose:
  *     a  (twist) — the bone the joint moves (its child's direction), signed so
  *                  twists mirror between the left and right side;
  *     b1 (flex)  — positive c1 swings the bone towards the body's front;
  *     b2 (side)  — positive c2 swings it away from the midline (abduction), or
  *                  up for bones that point sideways (collar bones).
  * Joint limits are boxes on (c0, c1, c2) — ranges of twist, flexion and side
- * swing from the relaxed standing pose, which is meaningful whatever the
+ * swing from the relaxed standing pose.  Unlike the components of one rotation
+ * vector, these stay apart: a forearm turned and bent reads as a turn and a
+ * bend, not partly as a sideways swing.  The ranges are meaningful whatever the
  * skeleton's rest pose (Bandai-Namco's is Maya-style, bones along local X).
  * Hinge joints (elbow, knee) give their flexion range as the absolute bend
  * between the parent and the child bone (0 = straight; positive towards the

@@ -2183,8 +2183,11 @@ static int measure_constraints(synth_ctx *c, sidecar *sc, const ir_plan *plan)
 
 /* Foot contacts of a placed primitive from its labels: a foot is down from its
  * "SIDE_contact" to its "SIDE_liftoff", and at the start when its first label is
- * a liftoff; without labels for that foot it stays down.  0 when the primitive
- * has no foot labels at all (reaches: detection decides). */
+ * a liftoff; without labels for that foot it stays down.  A primitive with no
+ * foot labels at all stands (reaches, retrieves): both feet stay down where
+ * the step before left them, so a stance that differs from the captured one is
+ * taken up by the legs, not by feet dragged over the floor (frames where the
+ * capture lifts a foot are dropped after, see drop_raised). */
 static int label_contacts(const synth_ctx *c, const placed_prim *pl, int side, unsigned char *contact)
 {
     static const char *const down[2] = {"left_contact", "right_contact"}, *const up[2] = {"left_liftoff", "right_liftoff"};
@@ -2201,7 +2204,10 @@ static int label_contacts(const synth_ctx *c, const placed_prim *pl, int side, u
             first_kind = d ? 0 : 1; /* 1: the first event lifts the foot, so it starts down */
         }
     }
-    if (!any) return 0;
+    if (!any) { /* a standing primitive (reach, retrieve): both feet stay where they are, unless lifted */
+        memset(contact + pl->first, 1, (size_t)pl->n);
+        return 1;
+    }
     for (int k = 0; k < pl->n; k++) {
         int f = pl->first + k, state = first_kind, best = INT_MIN;
         for (int i = 0; i < p->nlabels; i++) {

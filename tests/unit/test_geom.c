@@ -116,6 +116,22 @@ static void test_slerp_log_exp(void **state)
 }
 
 /* A three-joint arm: shoulder at (0,10,0), upper arm 3 along x, forearm 2 along x. */
+/* Swing-twist: the twist about an axis, and the swing that is left turns the axis without twisting it. */
+static void test_twist_about_axis(void **state)
+{
+    (void)state;
+    vec3 axis = vec3_norm(vec3_make(1, -2, 0.5));
+    quat twist = quat_from_axis_angle(axis, 0.9), swing = quat_from_axis_angle(vec3_cross(axis, vec3_make(0, 0, 1)), 0.6);
+    quat q = quat_mul(swing, twist);
+    quat t = quat_twist(q, axis);
+    assert_true(quat_angle_between(t, twist) < 1e-12);
+    assert_true(quat_angle_between(quat_twist(quat_neg(q), axis), twist) < 1e-12);
+    assert_true(quat_angle_between(quat_twist(swing, axis), quat_identity()) < 1e-12);
+    /* half a turn about an axis across the given one: no twist is defined */
+    quat flip = quat_from_axis_angle(vec3_cross(axis, vec3_make(0, 1, 0)), GEOM_PI);
+    assert_true(quat_angle_between(quat_twist(flip, axis), quat_identity()) < 1e-9);
+}
+
 static void test_fk_arm(void **state)
 {
     (void)state;
@@ -147,6 +163,7 @@ int main(void)
         cmocka_unit_test(test_rotate_known),        cmocka_unit_test(test_matrix_roundtrip),
         cmocka_unit_test(test_euler_composition),   cmocka_unit_test(test_euler_roundtrip_all_orders),
         cmocka_unit_test(test_euler_gimbal),        cmocka_unit_test(test_slerp_log_exp),
+        cmocka_unit_test(test_twist_about_axis),
         cmocka_unit_test(test_fk_arm),
     };
     return cmocka_run_group_tests_name("geom", tests, NULL, NULL);

@@ -155,6 +155,19 @@ static void test_map_parse(void **state)
     assert_int_equal(map.line[1], 4);
     assert_int_equal(map.line[2], 6);
     assert_string_equal(map.name, "m.map");
+    assert_int_equal(map.nhinges, 0);
+    joint_map_free(&map);
+    /* "hinge:" lines name target joints; "hinge" without the colon is a joint pair */
+    assert_int_equal(joint_map_parse("h.map", "root Hips\n  hinge: Leg_L\tLeg_R # knees\nhinge X\nhinge: ForeArm_R\n",
+                                     &map, &d), 0);
+    assert_int_equal(map.count, 2);
+    assert_string_equal(map.src[1], "hinge");
+    assert_int_equal(map.nhinges, 3);
+    assert_string_equal(map.hinge[0], "Leg_L");
+    assert_string_equal(map.hinge[1], "Leg_R");
+    assert_string_equal(map.hinge[2], "ForeArm_R");
+    assert_int_equal(map.hinge_line[1], 2);
+    assert_int_equal(map.hinge_line[2], 4);
     joint_map_free(&map);
     diag_sink_free(&d);
 }
@@ -172,6 +185,9 @@ static void test_map_errors(void **state)
     expect_map_error("root Hips\nlfe\001mur X\n", "2:4: error: unexpected control character 0x01");
     expect_map_error("# nothing\n\n   \n", " error: no joint pairs (expected lines 'SOURCE_JOINT TARGET_JOINT')");
     expect_map_error("", " error: no joint pairs (expected lines 'SOURCE_JOINT TARGET_JOINT')");
+    expect_map_error("root Hips\n hinge:  # none\n", "2:10: error: expected target joint names after 'hinge:'");
+    expect_map_error("root Hips\nhinge: Leg_L\nhinge: Leg_R Leg_L\n",
+                     "3:14: error: hinge 'Leg_L' is already declared on line 2");
     char longname[200];
     memset(longname, 'a', 64);
     snprintf(longname + 64, sizeof longname - 64, " Hips\n");
@@ -490,6 +506,78 @@ static void test_retarget_synthetic_native(void **state)
     synthetic_free(&s);
 }
 
+/* A declared hinge bends about the target's own hinge axis (the bend of its
+ * reference frame), whichever roll the source's rest pose gave the limb, and
+ * the hand's roll about the forearm moves into the forearm: the reference
+ * frame here bends the right elbow about an axis of its own choosing, the
+ * source bends it about another and rolls the hand. */
+static void test_retarget_hinge_roll(void **state)
+{
+    (void)state;
+    synthetic s;
+    synthetic_init(&s, 40);
+    for (int f = 0; f < s.src.nframes; f++) { /* the hand rolls 0.9 rad about its bone */
+        double a = (double)f / (s.src.nframes - 1);
+        motion_rot(&s.src, f)[T_RHAND] = quat_from_axis_angle(vec3_make(1, 0, 0), 0.9 * a);
+    }
+    motion_free(&s.native);
+    native_maya(&s.tpose, &s.src, &s.maya, s.orient, &s.native);
+    vec3 up = vec3_norm(s.maya.joints[M_RFORE].offset), fore = vec3_norm(s.maya.joints[M_RHAND].offset);
+    vec3 hinge = vec3_norm(vec3_cross(up, vec3_make(0.3, 0.8, 0.5)));
+    motion ref;
+    assert_int_equal(motion_init(&ref, 1, M_COUNT, 30), 0);
+    memcpy(motion_trans(&ref, 0), motion_trans(&s.native, 0), M_COUNT * sizeof(vec3));
+    memcpy(motion_rot(&ref, 0), motion_rot(&s.native, 0), M_COUNT * sizeof(quat));
+    quat *rf = &motion_rot(&ref, 0)[M_RFORE];
+    *rf = quat_mul(quat_from_axis_angle(hinge, 35 * GEOM_DEG), *rf);
+    char text[sizeof synthetic_map + 64];
+    snprintf(text, sizeof text, "%shinge: ForeArm_R\n", synthetic_map);
+    joint_map map;
+    diag_sink d;
+    diag_sink_init(&d);
+    assert_int_equal(joint_map_parse("hinge.map", text, &map, &d), 0);
+    motion out, plain;
+    assert_int_equal(retarget_motion_ref(&s.tpose, &s.src, &s.maya, &ref, &map, &out, &d), 0);
+    assert_int_equal(retarget_motion_ref(&s.tpose, &s.src, &s.maya, &ref, &s.map, &plain, &d), 0);
+    /* the rolls move no joint */
+    vec3 p_out[M_COUNT], p_plain[M_COUNT];
+    double moved = 0, worst_plane = 0, plain_plane = 0, worst_roll = 0, plain_roll = 0;
+    quat roll0 = motion_rot(&out, 0)[M_RHAND], plain0 = motion_rot(&plain, 0)[M_RHAND];
+    for (int f = 0; f < out.nframes; f++) {
+        fk_frame(&s.maya, &out, f, p_out, NULL);
+        fk_frame(&s.maya, &plain, f, p_plain, NULL);
+        for (int m = 0; m < M_COUNT; m++) moved = fmax(moved, vec3_dist(p_out[m], p_plain[m]));
+        /* the forearm swings in the plane across the reference's hinge */
+        for (int k = 0; k < 2; k++) {
+            vec3 dir = quat_rotate(motion_rot(k ? &plain : &out, f)[M_RFORE], fore);
+            vec3 bend = vec3_cross(up, dir);
+            if (vec3_len(bend) < sin(10 * GEOM_DEG)) continue;
+            double off = acos(fmin(1, fabs(vec3_dot(vec3_norm(bend), hinge)))) / GEOM_DEG;
+            if (k) plain_plane = fmax(plain_plane, off);
+            else worst_plane = fmax(worst_plane, off);
+        }
+        /* the hand keeps its roll about the forearm; the forearm turns instead */
+        for (int k = 0; k < 2; k++) {
+            quat q = quat_mul(motion_rot(k ? &plain : &out, f)[M_RHAND], quat_conj(k ? plain0 : roll0));
+            quat t = quat_twist(q, fore);
+            double roll = 2 * atan2(sqrt(t.x * t.x + t.y * t.y + t.z * t.z), fabs(t.w));
+            if (k) plain_roll = fmax(plain_roll, roll);
+            else worst_roll = fmax(worst_roll, roll);
+        }
+    }
+    if (moved > 1e-6) fail_msg("rolling the limb moved a joint by %g", moved);
+    if (!(plain_plane > 20)) fail_msg("the test's hinges agree already (%.1f deg apart)", plain_plane);
+    if (worst_plane > 0.5) fail_msg("the elbow bends %.2f deg out of the reference's hinge plane", worst_plane);
+    if (!(plain_roll > 0.8)) fail_msg("the hand does not roll without the hinge (%.2f rad)", plain_roll);
+    if (worst_roll > 1e-3) fail_msg("the hand still rolls %.4f rad about the forearm", worst_roll);
+    motion_free(&out);
+    motion_free(&plain);
+    motion_free(&ref);
+    joint_map_free(&map);
+    diag_sink_free(&d);
+    synthetic_free(&s);
+}
+
 /* From the meaningless rest pose: bone directions (so positions) still
  * follow exactly, but chain joints cannot know the target's twist. */
 static void test_retarget_synthetic_rest(void **state)
@@ -634,6 +722,14 @@ static void test_retarget_errors(void **state)
     expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlshin Root\n",
                           "t.map:2: error: 'lshin Root' does not follow the hierarchies: the nearest mapped joint "
                           "above 'lshin' is 'root', above 'Root' it is '(none)'");
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nhinge: Elbow\n",
+                          "t.map:2: error: hinge 'Elbow' is not a joint of the target skeleton");
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nrarm Arm_R\nhinge: ForeArm_R\n",
+                          "t.map:3: error: hinge 'ForeArm_R' needs to be mapped, below a mapped joint whose bone "
+                          "ends at it alone");
+    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nspine Spine\nhinge: Spine\n",
+                          "t.map:3: error: hinge 'Spine' needs to be mapped, below a mapped joint whose bone "
+                          "ends at it alone");
     motion short_ref;
     assert_int_equal(motion_init(&short_ref, 1, M_COUNT - 1, 30), 0);
     diag_sink d0;
@@ -901,6 +997,7 @@ int main(void)
         cmocka_unit_test(test_map_errors),
         cmocka_unit_test(test_retarget_synthetic_native),
         cmocka_unit_test(test_retarget_synthetic_rest),
+        cmocka_unit_test(test_retarget_hinge_roll),
         cmocka_unit_test(test_retarget_leg_scaling),
         cmocka_unit_test(test_retarget_zero_length_links),
         cmocka_unit_test(test_retarget_errors),
