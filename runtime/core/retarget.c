@@ -634,7 +634,6 @@ static int build_plan(const skeleton *src, const skeleton *dst, const motion *ds
 #define HINGE_MIN_SWEEP (20 * GEOM_DEG) /* a source hinge bending less shows no axis */
 #define HINGE_MIN_SHARE 0.8             /* of the hinge's rotation energy about its principal axis */
 #define HINGE_MIN_OFF_BONE 0.3          /* sine between a hinge axis and the bone it turns about */
-#define ROLL_COLLINEAR_COS 0.85         /* bones within about 30 degrees roll together */
 
 /* The source hinge's axis in the frame of the bone above it: the principal
  * axis of its rotations from the rest pose over the clip, signed the way it
@@ -683,16 +682,14 @@ static int mapped_below(const skeleton *s, const retarget_plan *p, int j)
 static void align_limb_rolls(const skeleton *src, const motion *m, const skeleton *dst, const motion *dst_ref,
                              retarget_plan *p)
 {
-    vec3 trans[SKEL_MAX_JOINTS], pos[SKEL_MAX_JOINTS], ref_pos[SKEL_MAX_JOINTS], aligned_pos[SKEL_MAX_JOINTS];
-    quat local[SKEL_MAX_JOINTS], src_rest[SKEL_MAX_JOINTS], ref_rot[SKEL_MAX_JOINTS], aligned_rot[SKEL_MAX_JOINTS];
+    vec3 trans[SKEL_MAX_JOINTS], pos[SKEL_MAX_JOINTS], ref_pos[SKEL_MAX_JOINTS];
+    quat local[SKEL_MAX_JOINTS], src_rest[SKEL_MAX_JOINTS], ref_rot[SKEL_MAX_JOINTS];
     rest_pose(src, trans, local);
     fk_pose(src, trans, local, pos, src_rest);
-    /* the target's own reference frame shows its bends; posed like the source's
-     * rest, it shows which bones continue each other */
+    /* the target's own reference frame shows its bends */
     rest_pose(dst, trans, local);
     if (dst_ref) memcpy(local, motion_rot(dst_ref, 0), (size_t)dst->njoints * sizeof *local);
     fk_pose(dst, trans, local, ref_pos, ref_rot);
-    fk_pose(dst, trans, p->ref_local, aligned_pos, aligned_rot);
     for (int j = 0; j < SKEL_MAX_JOINTS; j++) p->roll_to[j] = -1;
     for (int t = 0; t < dst->njoints; t++) {
         if (!p->hinge_line[t]) continue;
@@ -713,20 +710,13 @@ static void align_limb_rolls(const skeleton *src, const motion *m, const skeleto
         x = vec3_sub(x, vec3_scale(b, vec3_dot(x, b)));
         if (vec3_len(ht) < HINGE_MIN_OFF_BONE || vec3_len(x) < HINGE_MIN_OFF_BONE) continue;
         double roll = atan2(vec3_dot(b, vec3_cross(ht, x)), vec3_dot(ht, x));
-        /* the bone above the hinge, then each bone continuing it */
-        int j = above, next = t;
-        vec3 axis = b;
-        for (;;) {
-            p->align[j] = quat_normalize(quat_mul(p->align[j], quat_from_axis_angle(axis, roll)));
-            vec3 next_axis;
-            if (next < 0 || p->src_of[next] < 0) break;
-            int after = bone_of(dst, next, &next_axis);
-            if (after == -2 || vec3_dot(quat_rotate(aligned_rot[j], axis), quat_rotate(aligned_rot[next], next_axis)) <
-                                   ROLL_COLLINEAR_COS)
-                break;
-            j = next;
-            next = after;
-            axis = next_axis;
+        /* the bone above the hinge and the hinge's bone roll about themselves;
+         * a limb end hanging from it (a hand) turns with it */
+        p->align[above] = quat_normalize(quat_mul(p->align[above], quat_from_axis_angle(b, roll)));
+        p->align[t] = quat_normalize(quat_mul(p->align[t], quat_from_axis_angle(bt, roll)));
+        if (end >= 0 && p->roll_to[end] == t) {
+            vec3 along = quat_rotate(quat_conj(p->ref_local[end]), bt);
+            p->align[end] = quat_normalize(quat_mul(p->align[end], quat_from_axis_angle(along, roll)));
         }
     }
 }

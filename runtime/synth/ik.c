@@ -37,6 +37,9 @@ static const ik_limit limit_table[] = {
     {"Toes_L",      -10,  10,   -30,  60,    -10,  10,    1.0, 0},
     {"Toes_R",      -10,  10,   -30,  60,    -10,  10,    1.0, 0},
 };
+/* Joints swinging further than this from the reference are parameterised by one rotation vector. */
+#define IK_SWING_TWIST_MAX_DEG 150.0
+
 static const ik_limit limit_default = {"*", -30, 30, -45, 45, -45, 45, 2.0, 0};
 
 const ik_limit *ik_limit_for(const char *joint_name)
@@ -137,6 +140,7 @@ int ik_rig_init(ik_rig *rig, const skeleton *s, const vec3 *ref_trans, const qua
         jt->lo[2] = lim->side_lo * GEOM_DEG;
         jt->hi[2] = lim->side_hi * GEOM_DEG;
         jt->stiffness = lim->stiffness;
+        jt->swing_twist = fmax(fmax(-lim->flex_lo, lim->flex_hi), fmax(-lim->side_lo, lim->side_hi)) <= IK_SWING_TWIST_MAX_DEG;
     }
     return 0;
 }
@@ -148,11 +152,16 @@ void ik_rig_free(ik_rig *rig)
 }
 
 /* Swing-twist: q_ref^-1 q = swing * twist, the twist about the bone (axis 0)
- * and the swing a rotation vector across it (axes 1 and 2). */
+ * and the swing a rotation vector across it (axes 1 and 2); or the rotation
+ * vector of q_ref^-1 q on the three axes. */
 vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
 {
     const ik_joint *jt = &rig->joints[j];
     quat d = quat_mul(quat_conj(jt->ref), quat_normalize(local));
+    if (!jt->swing_twist) {
+        vec3 v = vec3_scale(quat_log(d), 2.0);
+        return vec3_make(vec3_dot(v, jt->axis[0]), vec3_dot(v, jt->axis[1]), vec3_dot(v, jt->axis[2]));
+    }
     quat twist = quat_twist(d, jt->axis[0]);
     if (twist.w < 0) twist = quat_neg(twist);
     double turn = 2 * atan2(twist.x * jt->axis[0].x + twist.y * jt->axis[0].y + twist.z * jt->axis[0].z, twist.w);
@@ -160,16 +169,19 @@ vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
     return vec3_make(turn, vec3_dot(swing, jt->axis[1]), vec3_dot(swing, jt->axis[2]));
 }
 
-static vec3 swing_vector(const ik_joint *jt, vec3 c)
+/* The rotation vector of the swing (swing-twist) or of the whole rotation. */
+static vec3 rotation_vector(const ik_joint *jt, vec3 c)
 {
-    return vec3_add(vec3_scale(jt->axis[1], c.y), vec3_scale(jt->axis[2], c.z));
+    vec3 v = vec3_add(vec3_scale(jt->axis[1], c.y), vec3_scale(jt->axis[2], c.z));
+    return jt->swing_twist ? v : vec3_add(v, vec3_scale(jt->axis[0], c.x));
 }
 
 quat ik_joint_rotation(const ik_rig *rig, int j, vec3 coords)
 {
     const ik_joint *jt = &rig->joints[j];
-    quat swing = quat_exp(vec3_scale(swing_vector(jt, coords), 0.5));
-    return quat_mul(jt->ref, quat_mul(swing, quat_from_axis_angle(jt->axis[0], coords.x)));
+    quat q = quat_exp(vec3_scale(rotation_vector(jt, coords), 0.5));
+    if (jt->swing_twist) q = quat_mul(q, quat_from_axis_angle(jt->axis[0], coords.x));
+    return quat_mul(jt->ref, q);
 }
 
 /* Right Jacobian of the rotation-vector exponential applied to x:
@@ -289,18 +301,18 @@ static int ik_residuals(void *user, const double *const *params, double *r, doub
     pose_from_coords(pr, c);
     double *J = jac ? jac[0] : NULL;
     int row = 0;
-    /* global rotation axes of every coordinate, for the Jacobian: the twist
-     * turns about the bone as posed, the swing coordinates about their axes
-     * (through the exponential's right Jacobian) in the frame before the twist */
+    /* global rotation axes of every coordinate, for the Jacobian: through the
+     * exponential's right Jacobian, and for swing-twist the twist turns about
+     * the bone as posed and the swing acts in the frame before the twist */
     vec3 omega[IK_MAX_CHAIN][3];
     if (J) {
         for (int k = 0; k < n; k++) {
             int j = pr->chain->joints[k];
             const ik_joint *jt = &pr->rig->joints[j];
-            vec3 w = swing_vector(jt, vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
-            quat untwisted = quat_mul(pr->grot[j], quat_from_axis_angle(jt->axis[0], -c[3 * k]));
-            omega[k][0] = quat_rotate(pr->grot[j], jt->axis[0]);
-            for (int i = 1; i < 3; i++) omega[k][i] = quat_rotate(untwisted, right_jacobian_apply(w, jt->axis[i]));
+            vec3 w = rotation_vector(jt, vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
+            quat frame = jt->swing_twist ? quat_mul(pr->grot[j], quat_from_axis_angle(jt->axis[0], -c[3 * k])) : pr->grot[j];
+            for (int i = 0; i < 3; i++) omega[k][i] = quat_rotate(frame, right_jacobian_apply(w, jt->axis[i]));
+            if (jt->swing_twist) omega[k][0] = quat_rotate(pr->grot[j], jt->axis[0]);
         }
     }
     for (int ti = 0; ti < pr->ntargets; ti++) {

@@ -5,17 +5,20 @@
  * first frame) by swing and twist,
  *     q = q_ref * exp(c1 * b1 + c2 * b2) * rot(a, c0)
  * (a twist c0 about the bone, then a swing across it: a rotation vector c1, c2
- * at right angles to the bone), in an anatomical frame of the joint built from
- * that pose:
+ * at right angles to the bone), or, for joints whose swing range comes near a
+ * half turn (the shoulder's UpperArm: up to 170 degrees from hanging, where a
+ * twist is no longer defined — Codman's paradox), by one rotation vector
+ *     q = q_ref * exp(c0 * a + c1 * b1 + c2 * b2),
+ * in an anatomical frame of the joint built from that pose:
  *     a  (twist) — the bone the joint moves (its child's direction), signed so
  *                  twists mirror between the left and right side;
  *     b1 (flex)  — positive c1 swings the bone towards the body's front;
  *     b2 (side)  — positive c2 swings it away from the midline (abduction), or
  *                  up for bones that point sideways (collar bones).
  * Joint limits are boxes on (c0, c1, c2) — ranges of twist, flexion and side
- * swing from the relaxed standing pose.  Unlike the components of one rotation
- * vector, these stay apart: a forearm turned and bent reads as a turn and a
- * bend, not partly as a sideways swing.  The ranges are meaningful whatever the
+ * swing from the relaxed standing pose.  Swing and twist stay apart where a
+ * rotation vector's components would not: a forearm turned and bent reads as
+ * a turn and a bend, not partly as a sideways swing.  The ranges are meaningful whatever the
  * skeleton's rest pose (Bandai-Namco's is Maya-style, bones along local X).
  * Hinge joints (elbow, knee) give their flexion range as the absolute bend
  * between the parent and the child bone (0 = straight; positive towards the
@@ -69,6 +72,7 @@ typedef struct {
     vec3 axis[3];        /* a, b1, b2 in the joint's local frame (orthonormal) */
     double lo[3], hi[3]; /* bounds of (c0, c1, c2), radians */
     double stiffness;
+    int swing_twist;     /* coordinates by swing and twist; else one rotation vector (see above) */
 } ik_joint;
 
 typedef struct {

@@ -19,6 +19,10 @@
 #define SYNTH_SIGMA_GROUND_CM 1.0 /* an ankle's height at a reach's contact, from the mean motion's */
 #define SYNTH_SHORT_STEP_SHARE 0.75 /* a sidestep shorter than this share of the captured one is stepped on the spot */
 #define SYNTH_SETTLE_FRAMES 6  /* a composed hold's first frames: the motion decelerating to rest */
+/* ... travelling no further than this: a primitive's last frame can jump (a decoded
+ * clip's end), and coming to rest must not carry that jump on */
+#define SYNTH_SETTLE_MAX_DEG 4.0
+#define SYNTH_SETTLE_MAX_CM 3.0
 #define SYNTH_PATH_END_CM 3.0   /* a path's end missed by more (or its facing by SYNTH_PATH_END_DEG) ... */
 #define SYNTH_PATH_END_DEG 5.0  /* ... is reached by stepping on the spot */
 #define SYNTH_SHORT_PATH_CM 45.0
@@ -1755,11 +1759,15 @@ int synth_hold(synth_ctx *c, int n)
     if (synth_reserve(c, base + 1 + n)) return diag_error(c->d, NULL, 0, 0, "out of memory");
     /* the motion comes to rest: its last velocity decays linearly to zero over the first
      * SYNTH_SETTLE_FRAMES (velocity continuous, a constant small deceleration), then the pose holds */
-    vec3 vt = vec3_sub(out_trans(c, base)[c->root], out_trans(c, prev)[c->root]);
-    vec3 vr[SKEL_MAX_JOINTS];
-    for (int j = 0; j < c->nj; j++)
-        vr[j] = quat_log(quat_mul(out_rot(c, base)[j], quat_conj(quat_hemisphere(out_rot(c, prev)[j], out_rot(c, base)[j]))));
     int K = SYNTH_SETTLE_FRAMES;
+    vec3 vt = vec3_sub(out_trans(c, base)[c->root], out_trans(c, prev)[c->root]);
+    if (vec3_len(vt) * 0.5 * K > SYNTH_SETTLE_MAX_CM) vt = vec3_scale(vt, SYNTH_SETTLE_MAX_CM / (vec3_len(vt) * 0.5 * K));
+    vec3 vr[SKEL_MAX_JOINTS];
+    for (int j = 0; j < c->nj; j++) { /* half angles per frame (quat_log) */
+        vr[j] = quat_log(quat_mul(out_rot(c, base)[j], quat_conj(quat_hemisphere(out_rot(c, prev)[j], out_rot(c, base)[j]))));
+        double travel = 2 * vec3_len(vr[j]) * 0.5 * K, most = SYNTH_SETTLE_MAX_DEG * GEOM_DEG;
+        if (travel > most) vr[j] = vec3_scale(vr[j], most / travel);
+    }
     for (int k = 1; k <= n; k++) {
         vec3 *t = out_trans(c, base + k);
         quat *r = out_rot(c, base + k);
@@ -1816,6 +1824,20 @@ int synth_action_error(const ir_plan *plan, const ir_action *a, ir_loc loc, diag
     ir_loc l;
     const char *file = action_where(plan, a, loc, &l);
     return diag_error(d, file, l.line, l.col, "%s", msg);
+}
+
+/* Errors raised deep inside an action's synthesis (IK, stepping) know no
+ * position: they get the action's. */
+static void locate_errors(const ir_plan *plan, const ir_action *a, diag_sink *d, size_t from)
+{
+    ir_loc l;
+    const char *file = action_where(plan, a, a->loc, &l);
+    for (size_t i = from; file && i < d->count; i++) {
+        diag *e = &d->items[i];
+        if (e->file || !(e->file = strdup(file))) continue;
+        e->line = l.line;
+        e->col = l.col;
+    }
 }
 
 static int no_primitive(const ir_plan *plan, const ir_action *a, diag_sink *d)
@@ -2326,9 +2348,13 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
             rc = diag_error(d, NULL, 0, 0, "out of memory");
             break;
         }
+        size_t reported = d->count;
         rc = dispatch[dispatch_of(a->kind)].run(&c, &ar);
         if (!rc) rc = compose_hold_layer(&c, &ar);
-        if (rc) break;
+        if (rc) {
+            locate_errors(plan, a, d, reported);
+            break;
+        }
         ar.sa->first = c.out.n > 0 && ar.first_frame > 0 ? ar.first_frame : 0;
         ar.sa->last = c.out.n > 0 ? c.out.n - 1 : 0;
         if (ar.sa->first > ar.sa->last) ar.sa->first = ar.sa->last;

@@ -32,24 +32,27 @@ static void assert_within_limits(const fixture *fx, const ik_chain *c, const qua
     }
 }
 
-/* Joint coordinates are swing-twist: a forearm turned about itself and then
- * bent reads as exactly that turn and that bend (a rotation vector would read
- * a sideways swing as well), and coordinates round-trip through rotations. */
+/* Joint coordinates are swing-twist below the shoulder's range: a forearm
+ * turned about itself and then bent reads as exactly that turn and that bend
+ * (a rotation vector would read a sideways swing as well); coordinates
+ * round-trip through rotations either way. */
 static void test_joint_coords_swing_twist(void **state)
 {
     (void)state;
     fixture fx;
     test_rig_load(&fx, STAND);
-    const char *names[] = {"LowerArm_L", "UpperArm_R", "Spine", "UpperLeg_L"};
-    for (int n = 0; n < 4; n++) {
+    const char *names[] = {"LowerArm_L", "Hand_R", "Spine", "UpperLeg_L", "UpperArm_R"};
+    for (int n = 0; n < 5; n++) {
         int j = test_rig_joint(&fx, names[n]);
         const ik_joint *jt = &fx.rig.joints[j];
+        /* the shoulder swings up to 170 degrees, where a twist is not defined: a rotation vector */
+        assert_int_equal(jt->swing_twist, n < 4);
         for (int i = 0; i < 3; i++) /* an orthonormal frame: twist about the bone, swings across it */
             for (int k = 0; k < 3; k++) assert_true(fabs(vec3_dot(jt->axis[i], jt->axis[k]) - (i == k)) < 1e-9);
         double turn = 1.4, bend = 1.1;
         quat q = quat_mul(jt->ref, quat_mul(quat_from_axis_angle(jt->axis[1], bend), quat_from_axis_angle(jt->axis[0], turn)));
         vec3 c = ik_joint_coords(&fx.rig, j, q);
-        if (fabs(c.x - turn) > 1e-9 || fabs(c.y - bend) > 1e-9 || fabs(c.z) > 1e-9)
+        if (jt->swing_twist && (fabs(c.x - turn) > 1e-9 || fabs(c.y - bend) > 1e-9 || fabs(c.z) > 1e-9))
             fail_msg("%s: turn %.2f then bend %.2f reads (%g, %g, %g)", names[n], turn, bend, c.x, c.y, c.z);
         vec3 v = vec3_make(-0.7, 0.4, 0.9);
         vec3 back = ik_joint_coords(&fx.rig, j, ik_joint_rotation(&fx.rig, j, v));
