@@ -526,8 +526,10 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
         solver_options so;
         solver_options_default(&so);
         so.max_iterations = o.max_iterations;
-        so.function_tolerance = 1e-9;
-        so.parameter_tolerance = 1e-9;
+        /* a relative cost change of 1e-6 or a step of 1e-4 rad: the pose no longer changes visibly (the
+         * iterations after that creep along the directions only the weak regulariser sees) */
+        so.function_tolerance = 1e-6;
+        so.parameter_tolerance = 1e-4;
         so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small dense problems: the regulariser keeps them well conditioned */
         ik_report rep = {0};
         if (block >= 0 && solver_set_block_bounds(sp, block, lo, hi) == 0 && solver_add_residual(sp, &res) >= 0) {

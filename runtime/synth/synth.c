@@ -818,6 +818,19 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
 }
 
 /* Levenberg–Marquardt from the guess in x (bounded); x and *cost receive the optimum. */
+/* Options of the latent solves.  They stop once a step changes the cost by a
+ * relative 1e-5 or the latent point by 1e-4 (latent units are the GMM's, a
+ * standard deviation about 1): the iterations after that crawl along flat
+ * valleys of the naturalness term and change no frame visibly. */
+static void latent_solver_options(const synth_ctx *c, solver_options *so)
+{
+    solver_options_default(so);
+    so->max_iterations = c->o->max_iterations;
+    so->function_tolerance = 1e-5;
+    so->parameter_tolerance = 1e-4;
+    so->linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small, well-conditioned (the GMM term) */
+}
+
 static int problem_refine(prim_problem *pp, double *x, double *cost)
 {
     synth_ctx *c = pp->c;
@@ -859,11 +872,7 @@ static int problem_refine(prim_problem *pp, double *x, double *cost)
     }
     if (!rc) {
         solver_options so;
-        solver_options_default(&so);
-        so.max_iterations = c->o->max_iterations;
-        so.function_tolerance = 1e-7;
-        so.parameter_tolerance = 1e-7;
-        so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small, well-conditioned (the GMM term) */
+        latent_solver_options(c, &so);
         solver_result res;
         if (solver_solve(sp, &so, &res)) {
             memcpy(x, y, (size_t)dim * sizeof *x);
@@ -1354,11 +1363,7 @@ static void window_optimise(synth_ctx *c, plan_step *steps, int n)
             else kept = 0;
         }
         solver_options so;
-        solver_options_default(&so);
-        so.max_iterations = c->o->max_iterations;
-        so.function_tolerance = 1e-7;
-        so.parameter_tolerance = 1e-7;
-        so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY;
+        latent_solver_options(c, &so);
         solver_result res;
         if (kept && solver_solve(sp, &so, &res)) {
             for (int i = 0; i < n; i++) memcpy(steps[i].x, keep[i], (size_t)steps[i].pp.dim * sizeof(double));

@@ -111,7 +111,11 @@ int main(void)
             }
             for (size_t p = 0; p < sa->nprims; p++) {
                 int pi = model_find(&m, sa->prims[p].name);
-                if (pi >= 0 && sa->prims[p].loglik < p5[pi]) low_ll++;
+                if (pi >= 0 && sa->prims[p].loglik < p5[pi]) {
+                    low_ll++;
+                    printf("  below the 5th percentile: %s step %zu (%s), log-likelihood %.1f < %.1f\n", name, p,
+                           sa->prims[p].name, sa->prims[p].loglik, p5[pi]);
+                }
             }
         }
         meval_report r;
