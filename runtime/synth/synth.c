@@ -819,15 +819,16 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
 
 /* Levenberg–Marquardt from the guess in x (bounded); x and *cost receive the optimum. */
 /* Options of the latent solves.  They stop once a step changes the cost by a
- * relative 1e-5 or the latent point by 1e-4 (latent units are the GMM's, a
+ * relative 1e-6 or the latent point by 1e-5 (latent units are the GMM's, a
  * standard deviation about 1): the iterations after that crawl along flat
- * valleys of the naturalness term and change no frame visibly. */
+ * valleys of the naturalness term.  (At 1e-5 and 1e-4 a reach already stops
+ * short enough to leave a table target beyond the IK's reach.) */
 static void latent_solver_options(const synth_ctx *c, solver_options *so)
 {
     solver_options_default(so);
     so->max_iterations = c->o->max_iterations;
-    so->function_tolerance = 1e-5;
-    so->parameter_tolerance = 1e-4;
+    so->function_tolerance = 1e-6;
+    so->parameter_tolerance = 1e-5;
     so->linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small, well-conditioned (the GMM term) */
 }
 
