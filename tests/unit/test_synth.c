@@ -203,6 +203,61 @@ static void test_pick_reaches_hand_target(void **state)
     ir_free(&p);
 }
 
+static int by_value(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Every optimised step stays above the 5th percentile of its GMM's own
+ * samples, even when its constraints pull it away (a hand target 25 cm off
+ * the reach's natural contact, a path bent harder than the steps like). */
+static void test_steps_stay_natural(void **state)
+{
+    (void)state;
+    vec3 t = envelope_target(vec3_make(0, 0, 0));
+    char json[2048];
+    snprintf(json, sizeof json,
+             "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+             " \"actions\": [{\"action\": \"pick\", \"hand\": \"right\",\n"
+             "   \"constraints\": [{\"type\": \"keyframe\", \"joint\": \"RightHand\", \"label\": \"contact\",\n"
+             "     \"position\": [%.3f, %.3f, %.3f]}]},\n"
+             "  {\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
+             "     \"points\": [[0, null, 0], [60, null, 90], [0, null, 180], [60, null, 270]]}]}]}\n",
+             t.x - 15, t.y - 20, t.z + 10);
+    ir_plan p;
+    parse_plan(json, &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    int checked = 0;
+    for (size_t a = 0; a < sc.nactions; a++)
+        for (size_t k = 0; k < sc.actions[a].nprims; k++) {
+            const sidecar_prim *sp = &sc.actions[a].prims[k];
+            int pi = model_find(&model, sp->name);
+            if (sp->origin != SIDECAR_CAPTURED || pi < 0) continue;
+            const model_primitive *pr = &model.prims[pi];
+            const cluster_tree *tr = &pr->tree;
+            double *ll = malloc((size_t)tr->nsamples * sizeof *ll), *scr = malloc(gmm_scratch_size(&pr->density) * sizeof *scr);
+            assert_non_null(ll);
+            assert_non_null(scr);
+            for (int i = 0; i < tr->nsamples; i++) ll[i] = gmm_log_density(&pr->density, tr->samples + (size_t)i * tr->dim, scr);
+            qsort(ll, (size_t)tr->nsamples, sizeof *ll, by_value);
+            double p5 = ll[tr->nsamples / 20];
+            if (!(sp->loglik >= p5))
+                fail_msg("%s (action %zu step %zu): log-likelihood %.2f below its 5th percentile %.2f", sp->name, a, k,
+                         sp->loglik, p5);
+            checked++;
+            free(ll);
+            free(scr);
+        }
+    printf("%d optimised steps, all above their GMM's 5th percentile\n", checked);
+    assert_true(checked >= 4);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
 static void write_outputs(uint64_t seed, const char *bvh, const char *json)
 {
     ir_plan p;
@@ -473,6 +528,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_walk_reaches_path_end),
         cmocka_unit_test(test_pick_reaches_hand_target),
+        cmocka_unit_test(test_steps_stay_natural),
         cmocka_unit_test(test_same_seed_same_bytes),
         cmocka_unit_test(test_sidecar_round_trip),
         cmocka_unit_test(test_seams_show_no_acceleration_spike),
