@@ -518,51 +518,41 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
     ik_options_default(&o);
     if (opt) o = *opt;
     int rc = -1;
-    solver_problem *sp = solver_problem_new(d);
-    if (sp) {
-        int block = solver_add_block(sp, c, 3 * n);
-        solver_residual res = {.nresiduals = nres, .nblocks = 1, .blocks = &block, .fn = ik_residuals,
-                               .user = pr, .analytic_jacobian = 1};
-        solver_options so;
-        solver_options_default(&so);
-        so.max_iterations = o.max_iterations;
-        /* a relative cost change of 1e-6 or a step of 1e-4 rad: the pose no longer changes visibly (the
-         * iterations after that creep along the directions only the weak regulariser sees) */
-        so.function_tolerance = 1e-6;
-        so.parameter_tolerance = 1e-4;
-        so.linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small dense problems: the regulariser keeps them well conditioned */
-        ik_report rep = {0};
-        if (block >= 0 && solver_set_block_bounds(sp, block, lo, hi) == 0 && solver_add_residual(sp, &res) >= 0) {
-            double worst = HUGE_VAL, kept[3 * IK_MAX_CHAIN];
-            for (int pass = 0; pass <= o.refine_passes; pass++) {
-                solver_result sr;
-                if (solver_solve(sp, &so, &sr) != 0) {
-                    if (rc == 0) memcpy(c, kept, sizeof(double) * 3 * (size_t)n); /* the last good pass */
-                    break;
-                }
-                memcpy(kept, c, sizeof(double) * 3 * (size_t)n);
-                rc = 0;
-                rep.iterations += sr.iterations;
-                rep.termination = sr.termination;
-                pose_from_coords(pr, c);
-                double was = worst;
-                worst = measure(pr, &rep);
-                /* done when reached, or when re-centring no longer helps (out of reach) */
-                if (worst <= o.tolerance_cm || worst > was * 0.9) break;
-                for (int k = 0; k < n; k++) pr->c_in[k] = vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
-            }
+    solver_options so;
+    solver_options_default(&so);
+    so.max_iterations = o.max_iterations;
+    /* a relative cost change of 1e-6 or a step of 1e-4 rad: the pose no longer changes visibly (the
+     * iterations after that creep along the directions only the weak regulariser sees) */
+    so.function_tolerance = 1e-6;
+    so.parameter_tolerance = 1e-4;
+    ik_report rep = {0};
+    double worst = HUGE_VAL, kept[3 * IK_MAX_CHAIN];
+    for (int pass = 0; pass <= o.refine_passes; pass++) {
+        solver_result sr;
+        if (solver_solve_small(c, 3 * n, lo, hi, nres, ik_residuals, pr, &so, &sr, d) != 0) {
+            if (rc == 0) memcpy(c, kept, sizeof(double) * 3 * (size_t)n); /* the last good pass */
+            break;
         }
-        if (rc == 0) {
-            pose_from_coords(pr, c);
-            for (int i = 0; i < 3 * n; i++)
-                if (c[i] <= lo[i] + 1e-9 || c[i] >= hi[i] - 1e-9) rep.joints_at_limit++;
-            for (int k = 0; k < n; k++) {
-                int j = chain->joints[k];
-                rot[j] = quat_hemisphere(work[j], rot[j]);
-            }
-            if (report) *report = rep;
+        memcpy(kept, c, sizeof(double) * 3 * (size_t)n);
+        rc = 0;
+        rep.iterations += sr.iterations;
+        rep.termination = sr.termination;
+        pose_from_coords(pr, c);
+        double was = worst;
+        worst = measure(pr, &rep);
+        /* done when reached, or when re-centring no longer helps (out of reach) */
+        if (worst <= o.tolerance_cm || worst > was * 0.9) break;
+        for (int k = 0; k < n; k++) pr->c_in[k] = vec3_make(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
+    }
+    if (rc == 0) {
+        pose_from_coords(pr, c);
+        for (int i = 0; i < 3 * n; i++)
+            if (c[i] <= lo[i] + 1e-9 || c[i] >= hi[i] - 1e-9) rep.joints_at_limit++;
+        for (int k = 0; k < n; k++) {
+            int j = chain->joints[k];
+            rot[j] = quat_hemisphere(work[j], rot[j]);
         }
-        solver_problem_free(sp);
+        if (report) *report = rep;
     }
     free(work);
     free(pr);

@@ -29,8 +29,10 @@
  * The reference should be a relaxed stance: the first frame of a "normal"
  * Bandai-Namco clip is one (the "active" styles start crouched).
  *
- * IK minimises, with Ceres Levenberg-Marquardt under those bounds (solver.h,
- * analytic Jacobians), the target errors in centimetres plus a regulariser
+ * IK minimises, with Ceres' TinySolver Levenberg-Marquardt under those bounds
+ * (solver_solve_small in solver.h, analytic Jacobians: a frame's problem is
+ * too small for the general solver's set-up), the target errors in
+ * centimetres plus a regulariser
  *     stiffness_j * |c_j - c_j(input)|    (cm per radian)
  * that keeps the pose close to the input (naturalness: a joint that need not
  * move does not), re-centred when that leaves the target missed (see

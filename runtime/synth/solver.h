@@ -105,6 +105,23 @@ int solver_solve(solver_problem *p, const solver_options *o, solver_result *resu
 /* The cost 1/2 sum rho(|r|^2) at the current values; -1 when a callback fails. */
 int solver_evaluate_cost(solver_problem *p, double *cost);
 
+/* One small dense problem: x[0..n) (n <= SOLVER_SMALL_MAX) within [lo, hi]
+ * (either may be NULL = unbounded; x is clamped into the box first), one
+ * residual callback of nres residuals with an analytic Jacobian (as above,
+ * one block).  Solved by Ceres' TinySolver, Levenberg-Marquardt without the
+ * general solver's set-up per solve (which costs more than the iterations of
+ * a problem this size), in rounds: the free coordinates are solved
+ * unbounded, a round's step is cut back where it leaves the box and the
+ * coordinates it stops on are held there, and a held coordinate whose
+ * gradient points into the box is freed again, until a round ends inside the
+ * box with the held set steady.  Options as for solver_solve
+ * (linear_solver and max_time_s are not used; function_tolerance is relative
+ * to the initial cost).  Returns 0 with x holding a usable point, -1 when the
+ * callback fails or the arguments are invalid (reported to d). */
+#define SOLVER_SMALL_MAX 64
+int solver_solve_small(double *x, int n, const double *lo, const double *hi, int nres, solver_residual_fn fn,
+                       void *user, const solver_options *o, solver_result *result, diag_sink *d);
+
 #ifdef __cplusplus
 }
 #endif

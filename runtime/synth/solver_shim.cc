@@ -9,6 +9,7 @@
 #include "runtime/synth/solver.h"
 
 #include <ceres/ceres.h>
+#include <ceres/tiny_solver.h>
 #include <glog/logging.h>
 
 #include <algorithm>
@@ -455,3 +456,124 @@ int solver_evaluate_cost(solver_problem *p, double *cost)
 }
 
 } // extern "C"
+
+// ---------------------------------------------------------------- small problems
+
+namespace {
+
+// A small problem as TinySolver's function, projected onto the box: the
+// callback sees the parameters clamped into their bounds, and a coordinate
+// beyond its bound has no effect (a zero Jacobian column), so the
+// Levenberg-Marquardt steps stop pushing it out.  The callback's Jacobian is
+// row-major; TinySolver's column-major.
+struct small_function {
+    using Scalar = double;
+    enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
+    solver_residual_fn fn;
+    void *user;
+    int n, nres;
+    const double *lower, *upper;
+    std::vector<double> *full, *jac;
+    mutable bool failed = false;
+
+    int NumResiduals() const { return nres; }
+    int NumParameters() const { return n; }
+    bool operator()(const double *parameters, double *residuals, double *jacobian) const
+    {
+        for (int i = 0; i < n; i++) (*full)[i] = std::min(std::max(parameters[i], lower[i]), upper[i]);
+        const double *params[1] = {full->data()};
+        double *jacs[1] = {jacobian ? jac->data() : nullptr};
+        if (fn(user, params, residuals, jacobian ? jacs : nullptr) != 0) {
+            failed = true;
+            return false;
+        }
+        for (int r = 0; r < nres; r++)
+            if (!std::isfinite(residuals[r])) {
+                failed = true;
+                return false;
+            }
+        if (jacobian)
+            for (int i = 0; i < n; i++) {
+                bool beyond = parameters[i] < lower[i] || parameters[i] > upper[i];
+                for (int r = 0; r < nres; r++) jacobian[i * nres + r] = beyond ? 0.0 : (*jac)[(size_t)r * n + i];
+            }
+        return true;
+    }
+};
+
+// Rounds of TinySolver: each restarts from its predecessor's point clamped
+// into the box, where the coordinates a bound stopped get their Jacobian
+// columns back (so those whose gradient points inwards move in again).
+constexpr int small_rounds = 4;
+
+} // namespace
+
+extern "C" int solver_solve_small(double *x, int n, const double *lo, const double *hi, int nres,
+                                  solver_residual_fn fn, void *user, const solver_options *o, solver_result *result,
+                                  diag_sink *d)
+{
+    if (!result) return -1;
+    std::memset(result, 0, sizeof *result);
+    result->termination = SOLVER_INVALID;
+    if (!x || !fn || !o || n < 1 || n > SOLVER_SMALL_MAX || nres < 1 || o->max_iterations < 0)
+        return fail(d, "small problem needs 1..SOLVER_SMALL_MAX parameters, residuals, a callback and options");
+    try {
+        std::vector<double> lower(n, -HUGE_VAL), upper(n, HUGE_VAL), full(n), jac((size_t)nres * n), res(nres);
+        Eigen::VectorXd v(n);
+        for (int i = 0; i < n; i++) {
+            if (lo) lower[i] = lo[i];
+            if (hi) upper[i] = hi[i];
+            if (std::isnan(lower[i]) || std::isnan(upper[i]) || lower[i] > upper[i])
+                return fail(d, "bound needs lower <= upper (and no NaN)");
+            v[i] = std::min(std::max(x[i], lower[i]), upper[i]);
+        }
+        small_function f{fn, user, n, nres, lower.data(), upper.data(), &full, &jac};
+        ceres::TinySolver<small_function> solver;
+        solver.options.gradient_tolerance = o->gradient_tolerance;
+        solver.options.parameter_tolerance = o->parameter_tolerance;
+        solver.options.initial_trust_region_radius = o->initial_trust_region_radius;
+        int iterations = 0;
+        bool converged = false;
+        for (int round = 0; round < small_rounds && iterations < o->max_iterations; round++) {
+            solver.options.max_num_iterations = o->max_iterations - iterations;
+            const auto &summary = solver.Solve(f, &v);
+            if (f.failed) {
+                set_message(result, "the residual callback failed");
+                result->termination = SOLVER_FAILED;
+                return fail(d, result->message);
+            }
+            if (round == 0) {
+                result->initial_cost = summary.initial_cost;
+                // TinySolver's function tolerance is on the absolute cost change
+                solver.options.function_tolerance = o->function_tolerance * std::max(summary.initial_cost, 1e-300);
+            }
+            iterations += std::max(summary.iterations, 0);
+            bool outside = false;
+            for (int i = 0; i < n; i++) {
+                double c = std::min(std::max(v[i], lower[i]), upper[i]);
+                outside |= c != v[i];
+                v[i] = c;
+            }
+            converged = summary.status != ceres::TinySolver<small_function>::HIT_MAX_ITERATIONS;
+            if (!outside) break;
+        }
+        for (int i = 0; i < n; i++) x[i] = v[i];
+        const double *params[1] = {x};
+        if (fn(user, params, res.data(), nullptr) != 0) {
+            set_message(result, "the residual callback failed");
+            result->termination = SOLVER_FAILED;
+            return fail(d, result->message);
+        }
+        double cost = 0;
+        for (double r : res) cost += r * r;
+        result->final_cost = 0.5 * cost;
+        result->iterations = iterations;
+        result->termination = converged ? SOLVER_CONVERGED : SOLVER_NO_CONVERGENCE;
+        set_message(result, converged ? "converged" : "iteration limit reached");
+        return 0;
+    } catch (...) {
+        set_message(result, "out of memory while solving");
+        result->termination = SOLVER_FAILED;
+        return fail(d, result->message);
+    }
+}

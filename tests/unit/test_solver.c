@@ -259,6 +259,69 @@ static void test_failing_callback_rejects_steps(void **state)
     assert_int_equal(run.eval_rc, -1);
 }
 
+/* The small-problem path (TinySolver): the same bounded Rosenbrock, a bound
+ * that becomes inactive again (the start presses on it, the optimum is
+ * inside), silence, and bad arguments. */
+typedef struct {
+    double xy[2], lo[2], hi[2];
+    int calls, rc;
+    solver_result result;
+} small_run;
+
+static void solve_small_rosenbrock(void *arg)
+{
+    small_run *run = arg;
+    diag_sink d;
+    diag_sink_init(&d);
+    solver_options o;
+    solver_options_default(&o);
+    o.max_iterations = 200;
+    o.function_tolerance = 1e-14;
+    run->rc = solver_solve_small(run->xy, 2, run->lo, run->hi, 2, rosenbrock, &run->calls, &o, &run->result, &d);
+    diag_sink_free(&d);
+}
+
+static void test_small_problem(void **state)
+{
+    (void)state;
+    small_run run = {.xy = {-1.2, 1.0}, .lo = {-HUGE_VAL, -HUGE_VAL}, .hi = {0.5, HUGE_VAL}};
+    assert_int_equal(run_captured(solve_small_rosenbrock, &run), 0);
+    assert_int_equal(run.rc, 0);
+    assert_int_equal(run.result.termination, SOLVER_CONVERGED);
+    if (fabs(run.xy[0] - 0.5) > 1e-6 || fabs(run.xy[1] - 0.25) > 1e-5)
+        fail_msg("bounded optimum (0.5, 0.25), got (%g, %g)", run.xy[0], run.xy[1]);
+    assert_true(fabs(run.result.final_cost - 0.125) < 1e-8);
+    assert_true(fabs(run.result.initial_cost - 12.1) < 1e-9);
+    /* y <= 0.9 holds the start (y = 1 is clamped onto it); the optimum (1, 1) is beyond: y stays on it,
+     * x goes to the best it can, sqrt(0.9) */
+    small_run held = {.xy = {-1.2, 1.0}, .lo = {-HUGE_VAL, -HUGE_VAL}, .hi = {HUGE_VAL, 0.9}};
+    solve_small_rosenbrock(&held);
+    assert_int_equal(held.rc, 0);
+    if (fabs(held.xy[1] - 0.9) > 1e-12 || fabs(held.xy[0] - 0.9487) > 2e-3)
+        fail_msg("y on its bound 0.9 and x near 0.9487, got (%g, %g)", held.xy[0], held.xy[1]);
+    /* x >= 0.3 with the start pressed against it from the left: the unconstrained optimum is inside */
+    small_run inside = {.xy = {-1.2, 1.0}, .lo = {0.3, -HUGE_VAL}, .hi = {HUGE_VAL, HUGE_VAL}};
+    solve_small_rosenbrock(&inside);
+    assert_int_equal(inside.rc, 0);
+    if (fabs(inside.xy[0] - 1) > 1e-5 || fabs(inside.xy[1] - 1) > 1e-5)
+        fail_msg("optimum (1, 1) inside the box, got (%g, %g)", inside.xy[0], inside.xy[1]);
+    /* bad arguments and a failing callback are errors with a message */
+    diag_sink d;
+    diag_sink_init(&d);
+    solver_options o;
+    solver_options_default(&o);
+    solver_result r;
+    double xy[2] = {0, 0}, lo[2] = {1, 0}, hi[2] = {0, 1};
+    int calls = 0;
+    assert_int_equal(solver_solve_small(xy, 0, NULL, NULL, 2, rosenbrock, &calls, &o, &r, &d), -1);
+    assert_int_equal(solver_solve_small(xy, 2, lo, hi, 2, rosenbrock, &calls, &o, &r, &d), -1);
+    assert_int_equal(d.errors, 2);
+    double right[1] = {2};
+    assert_int_equal(solver_solve_small(right, 1, NULL, NULL, 1, fails_right_of, &calls, &o, &r, &d), -1);
+    assert_int_equal(r.termination, SOLVER_FAILED);
+    diag_sink_free(&d);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -267,6 +330,7 @@ int main(void)
         cmocka_unit_test(test_two_blocks_and_constant),
         cmocka_unit_test(test_rejects_bad_arguments),
         cmocka_unit_test(test_failing_callback_rejects_steps),
+        cmocka_unit_test(test_small_problem),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
