@@ -153,9 +153,10 @@ check: deps
 # ---------------------------------------------------------------- model, demo, bench
 MODEL := build/models/default.model
 
-# The default model, trained from the capture when missing (or the manifest or a joint map changed).
+# The default model, trained from the capture when missing, or when the manifest, a joint map or the
+# model store (its schema version) changed.
 model: $(MODEL)
-$(MODEL): examples/models/default.train $(wildcard examples/models/*.map)
+$(MODEL): examples/models/default.train $(wildcard examples/models/*.map) runtime/synth/model_store.h
 	@$(MAKE) --no-print-directory B=build/rel all
 	@mkdir -p $(@D)
 	build/rel/motionc train $< -o $@ --mocap $(MOCAP) --quiet

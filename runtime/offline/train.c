@@ -1243,6 +1243,22 @@ static model_prim_type type_of(seg_primitive p)
     }
 }
 
+/* The 5th percentile of the log densities of the n training latents (the
+ * lowest when there are fewer than 20). */
+static int latent_loglik_p5(const gmm *g, const double *latent, int n, int dim, double *q, diag_sink *d)
+{
+    double *ll = malloc((size_t)(n > 0 ? n : 1) * sizeof *ll), *scr = malloc(gmm_scratch_size(g) * sizeof *scr);
+    int rc = ll && scr && n > 0 ? 0 : diag_error(d, NULL, 0, 0, "out of memory");
+    if (!rc) {
+        for (int i = 0; i < n; i++) ll[i] = gmm_log_density(g, latent + (size_t)i * dim, scr);
+        qsort(ll, (size_t)n, sizeof *ll, cmp_double);
+        *q = ll[n / 20];
+    }
+    free(ll);
+    free(scr);
+    return rc;
+}
+
 static int train_group_run(const trainer *t, const train_group *g, model_primitive *p, train_prim_report *rep,
                            diag_sink *d)
 {
@@ -1372,7 +1388,8 @@ static int train_group_run(const trainer *t, const train_group *g, model_primiti
         p->stats.aic = gr->aic;
         p->stats.bic = gr->bic;
         p->stats.mean_loglik = gr->mean_loglik;
-        rep->trained = 1;
+        rc = latent_loglik_p5(&p->density, gd.latent, gd.n, dim, &p->stats.loglik_p5, d);
+        rep->trained = !rc;
         rep->nsamples = gd.n;
         rep->ncoefs = gd.ncoefs;
         rep->ntcoefs = gd.ntcoefs;

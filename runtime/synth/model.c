@@ -137,8 +137,9 @@ static int validate_prim(const motion_model *m, const model_primitive *p, const 
     diag_sink_free(&tinner);
     if (rc) return -1;
     const model_stats *s = &p->stats;
-    const double reals[] = {s->aic, s->bic, s->mean_loglik, s->median_step_cm, s->median_heading_deg, s->median_frames};
-    if (s->nsamples < 1 || s->gmm_k != p->density.k || s->ncontacts < 0 || !all_finite(reals, 6) ||
+    const double reals[] = {s->aic,           s->bic,          s->mean_loglik, s->loglik_p5, s->median_step_cm,
+                            s->median_heading_deg, s->median_frames};
+    if (s->nsamples < 1 || s->gmm_k != p->density.k || s->ncontacts < 0 || !all_finite(reals, 7) ||
         !vec3_isfinite(s->contact_min_cm) || !vec3_isfinite(s->contact_max_cm))
         return diag_error(d, file, 0, 0, "primitive %s: bad statistics", p->name);
     return 0;

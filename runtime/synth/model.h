@@ -68,6 +68,7 @@ typedef struct {
     int gmm_k;                /* Gaussians kept (chosen by AIC) */
     double aic, bic;          /* of the chosen GMM on the training latents */
     double mean_loglik;       /* average log-likelihood of the training latents */
+    double loglik_p5;         /* their 5th percentile: the floor of an optimised step's (synth) */
     double median_step_cm;    /* hips displacement on the floor, first → last frame */
     double median_heading_deg;/* signed facing change (+ = to the left) */
     double median_frames;     /* median clip length in frames at the model fps */

@@ -33,7 +33,7 @@ static const char schema_sql[] =
     "CREATE TABLE tree_samples(prim INTEGER PRIMARY KEY, nsamples INTEGER NOT NULL, data BLOB NOT NULL);\n"
     "CREATE TABLE graph(from_prim INTEGER NOT NULL, to_prim INTEGER NOT NULL, PRIMARY KEY(from_prim, to_prim));\n"
     "CREATE TABLE statistics(prim INTEGER PRIMARY KEY, nsamples INTEGER NOT NULL, gmm_k INTEGER NOT NULL,"
-    " aic REAL NOT NULL, bic REAL NOT NULL, mean_loglik REAL NOT NULL, median_step_cm REAL NOT NULL,"
+    " aic REAL NOT NULL, bic REAL NOT NULL, mean_loglik REAL NOT NULL, loglik_p5 REAL NOT NULL, median_step_cm REAL NOT NULL,"
     " median_heading_deg REAL NOT NULL, median_frames REAL NOT NULL, ncontacts INTEGER NOT NULL,"
     " contact_min BLOB NOT NULL, contact_max BLOB NOT NULL);\n";
 
@@ -237,11 +237,11 @@ static int save_prim(store *s, sqlite3_stmt **st, const model_primitive *p, int 
     sqlite3_bind_int(q, 1, i);
     sqlite3_bind_int(q, 2, ps->nsamples);
     sqlite3_bind_int(q, 3, ps->gmm_k);
-    const double reals[] = {ps->aic, ps->bic, ps->mean_loglik, ps->median_step_cm, ps->median_heading_deg,
-                            ps->median_frames};
-    for (int k = 0; k < 6; k++) sqlite3_bind_double(q, 4 + k, reals[k]);
-    sqlite3_bind_int(q, 10, ps->ncontacts);
-    if (bind_vec3(s, q, 11, ps->contact_min_cm) || bind_vec3(s, q, 12, ps->contact_max_cm) ||
+    const double reals[] = {ps->aic, ps->bic, ps->mean_loglik, ps->loglik_p5, ps->median_step_cm,
+                            ps->median_heading_deg, ps->median_frames};
+    for (int k = 0; k < 7; k++) sqlite3_bind_double(q, 4 + k, reals[k]);
+    sqlite3_bind_int(q, 11, ps->ncontacts);
+    if (bind_vec3(s, q, 12, ps->contact_min_cm) || bind_vec3(s, q, 13, ps->contact_max_cm) ||
         step_done(s, q, "statistics"))
         return -1;
     return 0;
@@ -255,7 +255,7 @@ static const char *const insert_sql[ST_COUNT] = {
     "INSERT INTO gmm VALUES(?,?,?,?,?)",
     "INSERT INTO tree VALUES(?,?,?,?,?,?,?)",
     "INSERT INTO tree_samples VALUES(?,?,?)",
-    "INSERT INTO statistics VALUES(?,?,?,?,?,?,?,?,?,?,?,?)",
+    "INSERT INTO statistics VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)",
 };
 
 static int save_contents(store *s, const motion_model *m)
@@ -509,7 +509,8 @@ static int load_stats(store *s, model_primitive *p, int i)
 {
     sqlite3_stmt *st;
     if (prepare_prim(s, &st,
-                     "SELECT nsamples, gmm_k, aic, bic, mean_loglik, median_step_cm, median_heading_deg, median_frames,"
+                     "SELECT nsamples, gmm_k, aic, bic, mean_loglik, loglik_p5, median_step_cm, median_heading_deg,"
+                     " median_frames,"
                      " ncontacts, contact_min, contact_max FROM statistics WHERE prim = ?",
                      i))
         return -1;
@@ -523,12 +524,13 @@ static int load_stats(store *s, model_primitive *p, int i)
         ps->aic = sqlite3_column_double(st, 2);
         ps->bic = sqlite3_column_double(st, 3);
         ps->mean_loglik = sqlite3_column_double(st, 4);
-        ps->median_step_cm = sqlite3_column_double(st, 5);
-        ps->median_heading_deg = sqlite3_column_double(st, 6);
-        ps->median_frames = sqlite3_column_double(st, 7);
-        ps->ncontacts = sqlite3_column_int(st, 8);
-        rc = column_vec3(s, st, 9, &ps->contact_min_cm, "contact_min") ||
-             column_vec3(s, st, 10, &ps->contact_max_cm, "contact_max");
+        ps->loglik_p5 = sqlite3_column_double(st, 5);
+        ps->median_step_cm = sqlite3_column_double(st, 6);
+        ps->median_heading_deg = sqlite3_column_double(st, 7);
+        ps->median_frames = sqlite3_column_double(st, 8);
+        ps->ncontacts = sqlite3_column_int(st, 9);
+        rc = column_vec3(s, st, 10, &ps->contact_min_cm, "contact_min") ||
+             column_vec3(s, st, 11, &ps->contact_max_cm, "contact_max");
     }
     sqlite3_finalize(st);
     return rc;

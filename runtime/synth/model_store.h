@@ -14,7 +14,7 @@
  *   gmm(prim, component, weight, mean, chol)      chol: d*d row-major lower factor
  *   tree(prim, node, first_child, nchildren, nsamples, center)
  *   graph(from_prim, to_prim)
- *   statistics(prim, nsamples, gmm_k, aic, bic, mean_loglik, median_step_cm,
+ *   statistics(prim, nsamples, gmm_k, aic, bic, mean_loglik, loglik_p5, median_step_cm,
  *            median_heading_deg, median_frames, ncontacts, contact_min vec3,
  *            contact_max vec3)
  * Query it with `sqlite3 MODEL 'select name, nspatial from primitive'`.
@@ -31,7 +31,7 @@
 #include "runtime/core/diag.h"
 #include "runtime/synth/model.h"
 
-#define MODEL_STORE_VERSION 1
+#define MODEL_STORE_VERSION 2 /* 2: statistics.loglik_p5 */
 
 int model_save(const char *path, const motion_model *m, diag_sink *d);
 /* On failure *m is empty (model_free on it is harmless). */

@@ -73,7 +73,6 @@ typedef struct prim_aux {
     double *node_ll, *sample_ll; /* GMM log density of the tree's points, NAN until needed */
     double *node_turn, *sample_turn; /* their facing change (prim_turn), NAN until needed */
     double *mean0, *M0, *mean1, *M1; /* lin_at the first and last frame, NULL until needed */
-    double ll_rough, ll_floor;       /* naturalness floor, estimated and exact (NAN until needed) */
 } prim_aux;
 
 static int mbuf_reserve(mbuf *b, int n)
@@ -820,58 +819,18 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
 
 /* Levenberg–Marquardt from the guess in x (bounded); x and *cost receive the optimum. */
 /* The naturalness floor: no optimised step is less likely under its GMM than
- * the 5th percentile of the GMM's own samples (the cluster tree's; the issue's
- * goal).  Where
- * the constraints pull a step below it, the step is moved back along the line
- * to its initial guess (or, when that is below as well, to the mean of the
- * heaviest component) until it is on the floor: what the constraints then
- * miss is left to IK editing (hands) and to the steps that follow (paths). */
+ * the 5th percentile of the primitive's training latents (model_stats; the
+ * issue's goal).  Where the constraints pull a step below it, the step is
+ * moved back along the line to its initial guess (or, when that is below as
+ * well, to the mean of the heaviest component) until it is on the floor: what
+ * the constraints then miss is left to IK editing (hands) and to the steps
+ * that follow (paths). */
 #define SYNTH_NATURAL_MARGIN 0.05 /* log-likelihood kept above the floor */
-#define SYNTH_NATURAL_BISECTIONS 20
-/* The exact floor needs the log density of every sample, so a step is first
- * held against the 5th percentile of an evenly spread subset of at most
- * SYNTH_NATURAL_SUBSET samples: one more than SYNTH_NATURAL_SLACK above it
- * is taken as above the floor without the exact one. */
-#define SYNTH_NATURAL_SUBSET 128
-#define SYNTH_NATURAL_SLACK 3.0
+#define SYNTH_NATURAL_BISECTIONS 12
 
-static int cmp_double_asc(const void *a, const void *b)
+static int above_floor(const synth_ctx *c, int prim, double ll)
 {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* The 5th percentile of the log densities of every stride-th tree sample. */
-static double sample_quantile(synth_ctx *c, int prim, int stride)
-{
-    prim_aux *ax = &c->aux[prim];
-    const model_primitive *p = &c->m->prims[prim];
-    const cluster_tree *t = &p->tree;
-    double *ll = malloc((size_t)(t->nsamples > 0 ? t->nsamples : 1) * sizeof *ll);
-    if (!ll || t->nsamples == 0) {
-        free(ll);
-        return -HUGE_VAL; /* no floor (allocation failure costs naturalness, not the plan) */
-    }
-    int n = 0;
-    for (int i = 0; i < t->nsamples; i += stride, n++) {
-        if (isnan(ax->sample_ll[i]))
-            ax->sample_ll[i] = gmm_log_density(&p->density, t->samples + (size_t)i * t->dim, c->gmm_scratch);
-        ll[n] = ax->sample_ll[i];
-    }
-    qsort(ll, (size_t)n, sizeof *ll, cmp_double_asc);
-    double q = ll[n / 20];
-    free(ll);
-    return q;
-}
-
-static int above_floor(synth_ctx *c, int prim, double ll)
-{
-    prim_aux *ax = &c->aux[prim];
-    int n = c->m->prims[prim].tree.nsamples;
-    if (isnan(ax->ll_rough)) ax->ll_rough = sample_quantile(c, prim, (n + SYNTH_NATURAL_SUBSET - 1) / SYNTH_NATURAL_SUBSET);
-    if (ll >= ax->ll_rough + SYNTH_NATURAL_SLACK) return 1;
-    if (isnan(ax->ll_floor)) ax->ll_floor = sample_quantile(c, prim, 1);
-    return ll >= ax->ll_floor + SYNTH_NATURAL_MARGIN;
+    return ll >= c->m->prims[prim].stats.loglik_p5 + SYNTH_NATURAL_MARGIN;
 }
 
 /* Lifts x (dim values) onto the naturalness floor of prim, towards anchor. */
@@ -2136,7 +2095,6 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
         }
         for (int k = 0; k < p->tree.nnodes; k++) ax->node_ll[k] = ax->node_turn[k] = NAN;
         for (int k = 0; k < p->tree.nsamples; k++) ax->sample_ll[k] = ax->sample_turn[k] = NAN;
-        ax->ll_rough = ax->ll_floor = NAN;
         /* the latent box: every component's mean +- SYNTH_LATENT_BOUND_SD standard deviations */
         const gmm *g = &p->density;
         for (int k = 0; k < dim; k++) {

@@ -3,8 +3,8 @@
  * per plan the frames, primitives, time (frames/s; goal >= 20 000) and per
  * primitive, the hips' distance from the path's end (goal <= 5 cm), hand
  * keyframe errors (goal median <= 1 cm, max <= 2 cm), the planted-foot slide
- * against the capture's, and the lowest latent log-likelihood of a step
- * against the 5th percentile of its GMM's own samples.  Figures only: plans
+ * against the capture's, and every step's latent log-likelihood against the
+ * 5th percentile of its primitive's training latents (model_stats).  Figures only: plans
  * the model cannot do are listed with the reason. */
 #include <glob.h>
 #include <math.h>
@@ -18,24 +18,6 @@
 #include "runtime/synth/motion_eval.h"
 #include "runtime/synth/synth.h"
 #include "tests/bench/benchutil.h"
-
-/* 5th percentile of the log density of a primitive's GMM samples (its cluster tree's). */
-static double loglik_p5(const model_primitive *p)
-{
-    const cluster_tree *t = &p->tree;
-    double *ll = malloc((size_t)t->nsamples * sizeof *ll), *scr = malloc(gmm_scratch_size(&p->density) * sizeof *scr);
-    if (!ll || !scr) {
-        free(ll);
-        free(scr);
-        return NAN;
-    }
-    for (int i = 0; i < t->nsamples; i++) ll[i] = gmm_log_density(&p->density, t->samples + (size_t)i * t->dim, scr);
-    qsort(ll, (size_t)t->nsamples, sizeof *ll, bench_by_value);
-    double v = ll[t->nsamples / 20];
-    free(ll);
-    free(scr);
-    return v;
-}
 
 static double capture_slide(const char *mocap)
 {
@@ -69,9 +51,6 @@ int main(void)
         diag_sink_free(&d);
         return 1;
     }
-    double *p5 = malloc((size_t)m.nprims * sizeof *p5);
-    if (!p5) return 1;
-    for (int i = 0; i < m.nprims; i++) p5[i] = loglik_p5(&m.prims[i]);
     const char *mocap = getenv("MOCAP_DIR");
     double cap_slide = mocap ? capture_slide(mocap) : NAN;
     glob_t g;
@@ -111,10 +90,10 @@ int main(void)
             }
             for (size_t p = 0; p < sa->nprims; p++) {
                 int pi = model_find(&m, sa->prims[p].name);
-                if (pi >= 0 && sa->prims[p].loglik < p5[pi]) {
+                if (pi >= 0 && sa->prims[p].loglik < m.prims[pi].stats.loglik_p5) {
                     low_ll++;
                     printf("  below the 5th percentile: %s step %zu (%s), log-likelihood %.1f < %.1f\n", name, p,
-                           sa->prims[p].name, sa->prims[p].loglik, p5[pi]);
+                           sa->prims[p].name, sa->prims[p].loglik, m.prims[pi].stats.loglik_p5);
                 }
             }
         }
@@ -148,9 +127,8 @@ int main(void)
         for (int i = 0; i < nhand && i < 16; i++) printf(" %.2f", hand[i]);
         printf("\n");
     }
-    printf("steps below their GMM's 5th percentile log-likelihood: %d of %d\n", low_ll, prims);
+    printf("steps below the 5th percentile log-likelihood of their training latents: %d of %d\n", low_ll, prims);
     printf("capture foot slide (walk_normal_001): %.2f cm/s\n", cap_slide);
-    free(p5);
     model_free(&m);
     diag_sink_free(&d);
     return 0;

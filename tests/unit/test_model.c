@@ -90,6 +90,7 @@ static void build_model(motion_model *m)
     p->stats.aic = -3.5;
     p->stats.bic = -1.25;
     p->stats.mean_loglik = 2.5;
+    p->stats.loglik_p5 = -1.5;
     p->stats.median_step_cm = 100;
     p->stats.median_heading_deg = -4;
     p->stats.median_frames = 10;

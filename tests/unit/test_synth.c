@@ -203,14 +203,8 @@ static void test_pick_reaches_hand_target(void **state)
     ir_free(&p);
 }
 
-static int by_value(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* Every optimised step stays above the 5th percentile of its GMM's own
- * samples, even when its constraints pull it away (a hand target 25 cm off
+/* Every optimised step stays above the 5th percentile of its primitive's
+ * training latents' log-likelihood, even when its constraints pull it away (a hand target 25 cm off
  * the reach's natural contact, a path bent harder than the steps like). */
 static void test_steps_stay_natural(void **state)
 {
@@ -236,22 +230,13 @@ static void test_steps_stay_natural(void **state)
             const sidecar_prim *sp = &sc.actions[a].prims[k];
             int pi = model_find(&model, sp->name);
             if (sp->origin != SIDECAR_CAPTURED || pi < 0) continue;
-            const model_primitive *pr = &model.prims[pi];
-            const cluster_tree *tr = &pr->tree;
-            double *ll = malloc((size_t)tr->nsamples * sizeof *ll), *scr = malloc(gmm_scratch_size(&pr->density) * sizeof *scr);
-            assert_non_null(ll);
-            assert_non_null(scr);
-            for (int i = 0; i < tr->nsamples; i++) ll[i] = gmm_log_density(&pr->density, tr->samples + (size_t)i * tr->dim, scr);
-            qsort(ll, (size_t)tr->nsamples, sizeof *ll, by_value);
-            double p5 = ll[tr->nsamples / 20];
+            double p5 = model.prims[pi].stats.loglik_p5;
             if (!(sp->loglik >= p5))
                 fail_msg("%s (action %zu step %zu): log-likelihood %.2f below its 5th percentile %.2f", sp->name, a, k,
                          sp->loglik, p5);
             checked++;
-            free(ll);
-            free(scr);
         }
-    printf("%d optimised steps, all above their GMM's 5th percentile\n", checked);
+    printf("%d optimised steps, all above their training latents' 5th percentile\n", checked);
     assert_true(checked >= 4);
     motion_free(&mo);
     sidecar_free(&sc);
