@@ -26,6 +26,12 @@
 #define SYNTH_PATH_END_CM 3.0   /* a path's end missed by more (or its facing by SYNTH_PATH_END_DEG) ... */
 #define SYNTH_PATH_END_DEG 5.0  /* ... is reached by stepping on the spot */
 #define SYNTH_SHORT_PATH_CM 45.0
+/* A path leaving more than this off the facing is faced on the spot first: the
+ * captured steps turn some 35 degrees each, and the naturalness floor keeps
+ * them from turning much more (a sharp first step would drag the walk off the
+ * path).  The direction is that to the first path point this far away. */
+#define SYNTH_FACE_PATH_DEG 45.0
+#define SYNTH_FACE_PATH_AHEAD_CM 40.0
 #define SYNTH_PATH_FIX_MAX_CM 80.0 /* farther misses are left to the warning (a few steps on the spot at most) */ /* walks shorter than this are stepped on the spot (the shortest captured step is ~30 cm) */
 #define SCREEN_MARGIN 8.0    /* step options refined: initial cost (-log-likelihood units) within this of the best */
 
@@ -1587,6 +1593,16 @@ static int run_trajectory(synth_ctx *c, action_run *ar)
     }
     if (len < SYNTH_SHORT_PATH_CM && (pts[np - 1].mask & (IR_AXIS_X | IR_AXIS_Z)) == (IR_AXIS_X | IR_AXIS_Z))
         return compose_reposition(c, ar, at, tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : c->heading);
+    for (size_t i = 0; i < np; i++) {
+        double dx = pts[i].p.x - c->pos.x, dz = pts[i].p.z - c->pos.z;
+        if ((pts[i].mask & (IR_AXIS_X | IR_AXIS_Z)) != (IR_AXIS_X | IR_AXIS_Z) || hypot(dx, dz) < SYNTH_FACE_PATH_AHEAD_CM)
+            continue;
+        double along = atan2(dx, dz); /* facing a looks along (sin a, 0, cos a) */
+        if (fabs(synth_wrap_angle(along - c->heading)) > SYNTH_FACE_PATH_DEG * GEOM_DEG &&
+            compose_reposition(c, ar, c->pos, along))
+            return -1;
+        break;
+    }
     prim_set set;
     prims_for_action(c->m, ar->a, &set);
     double face = tc->traj.has_end_facing ? tc->traj.end_facing_deg * GEOM_DEG : NAN;

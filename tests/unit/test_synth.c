@@ -128,6 +128,31 @@ static void test_walk_reaches_path_end(void **state)
     ir_free(&p);
 }
 
+/* A path that leaves at a right angle to the facing is faced on the spot first
+ * (the captured steps turn about 35 degrees each), then walked to its end. */
+static void test_walk_faces_a_path_to_the_side(void **state)
+{
+    (void)state;
+    ir_plan p;
+    parse_plan("{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+               " \"start\": {\"position\": [0, 0, 0], \"facing_deg\": 0},\n"
+               " \"actions\": [{\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
+               "   \"points\": [[0, null, 0], [-150, null, 0], [-300, null, 10]]}]}]}\n",
+               &p);
+    motion mo;
+    sidecar sc;
+    run_plan(&p, 1, &mo, &sc);
+    vec3 h = joint_at(&mo, mo.nframes - 1, model.root_joint);
+    double err = hypot(h.x + 300, h.z - 10);
+    printf("path to the side: first %s (%s), hips end %.2f cm from the target\n", sc.actions[0].prims[0].name,
+           sc.actions[0].prims[0].origin == SIDECAR_COMPOSED ? "composed" : "captured", err);
+    assert_int_equal(sc.actions[0].prims[0].origin, SIDECAR_COMPOSED);
+    assert_true(err <= 5.0);
+    motion_free(&mo);
+    sidecar_free(&sc);
+    ir_free(&p);
+}
+
 /* The right hand's contact target relative to the worker, inside the reach
  * envelope the model measured (its middle). */
 static vec3 envelope_target(vec3 stand)
@@ -512,6 +537,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_walk_reaches_path_end),
+        cmocka_unit_test(test_walk_faces_a_path_to_the_side),
         cmocka_unit_test(test_pick_reaches_hand_target),
         cmocka_unit_test(test_steps_stay_natural),
         cmocka_unit_test(test_same_seed_same_bytes),
