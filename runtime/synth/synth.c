@@ -700,18 +700,92 @@ static vec3 key_position(const prim_problem *pp, const key_term *k, const double
     return pp->gpos[k->joint];
 }
 
+/* d key_position / d s (3 x dim, row-major, added to J): the latent's
+ * spatial part moves the chain's parameters linearly (k->M, pp->M0), and
+ * through forward kinematics a parameter of chain joint i turns the key joint
+ * about i (rotation components, through the quaternion's normalisation) or
+ * shifts it (the root's translation).  Needs key_position(pp, k, s) first. */
+static void key_jacobian(const prim_problem *pp, const key_term *k, const double *s, double *J)
+{
+    const synth_ctx *c = pp->c;
+    const skeleton *sk = &c->m->skel;
+    int nsp = pp->nsp, dim = pp->dim;
+    vec3 pe = pp->gpos[k->joint];
+    for (int ci = 0; ci < k->nchain; ci++) {
+        int j = k->chain[ci], par = sk->joints[j].parent, o = 3 + 4 * j;
+        double q[4];
+        for (int a = 0; a < 4; a++) q[a] = lin_row(k->mean, k->M, nsp, o + a, s);
+        double len = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+        if (!(len > 1e-12)) continue;
+        quat u = quat_make(q[0] / len, q[1] / len, q[2] / len, q[3] / len);
+        vec3 lever = vec3_sub(pe, pp->gpos[j]);
+        for (int a = 0; a < 4; a++) {
+            /* the normalised quaternion's change for a unit change of raw component a, as a body rotation */
+            double e[4] = {0, 0, 0, 0};
+            e[a] = 1;
+            double ua[4] = {u.w, u.x, u.y, u.z}, dot = ua[a];
+            quat du = quat_make((e[0] - u.w * dot) / len, (e[1] - u.x * dot) / len, (e[2] - u.y * dot) / len,
+                                (e[3] - u.z * dot) / len);
+            quat w = quat_mul(quat_conj(u), du);
+            vec3 omega = quat_rotate(pp->grot[j], vec3_make(2 * w.x, 2 * w.y, 2 * w.z));
+            vec3 col = vec3_cross(omega, lever);
+            const double *m = k->M + (size_t)(o + a) * nsp;
+            for (int jj = 0; jj < nsp; jj++) {
+                J[jj] += col.x * m[jj];
+                J[dim + jj] += col.y * m[jj];
+                J[2 * dim + jj] += col.z * m[jj];
+            }
+        }
+        if (j == c->root) { /* the root's floor translation, relative to the primitive's first frame */
+            quat up = par >= 0 ? pp->grot[par] : quat_identity();
+            for (int jj = 0; jj < nsp; jj++) {
+                vec3 d = vec3_make(100.0 * (k->M[jj] - pp->M0[jj]), 100.0 * k->M[nsp + jj],
+                                   100.0 * (k->M[2 * nsp + jj] - pp->M0[2 * nsp + jj]));
+                vec3 g = quat_rotate(up, rot_y(pp->heading, d));
+                J[jj] += g.x;
+                J[dim + jj] += g.y;
+                J[2 * dim + jj] += g.z;
+            }
+        }
+    }
+}
+
+/* Keyframe residuals: the joint's position at its label (analytic Jacobian,
+ * key_jacobian) and the label's frame (the warp: central differences over
+ * the latent's temporal part, which alone moves it). */
 static int res_keys(void *user, const double *const *params, double *r, double **jac)
 {
-    (void)jac; /* numeric: forward kinematics */
     const prim_problem *pp = user;
+    const double *s = params[0];
+    double *J = jac ? jac[0] : NULL;
+    int dim = pp->dim;
+    if (J) memset(J, 0, (size_t)4 * pp->nkeys * dim * sizeof *J);
     for (int i = 0; i < pp->nkeys; i++) {
         const key_term *k = &pp->keys[i];
-        vec3 p = key_position(pp, k, params[0]);
-        for (int a = 0; a < 3; a++)
-            r[4 * i + a] = (k->mask & (1u << a)) ? (vec3_get(p, a) - vec3_get(k->target, a)) / k->sigma : 0.0;
+        vec3 p = key_position(pp, k, s);
+        double *Jk = J ? J + (size_t)4 * i * dim : NULL;
+        if (Jk) key_jacobian(pp, k, s, Jk);
+        for (int a = 0; a < 3; a++) {
+            int on = (k->mask & (1u << a)) != 0;
+            r[4 * i + a] = on ? (vec3_get(p, a) - vec3_get(k->target, a)) / k->sigma : 0.0;
+            for (int jj = 0; Jk && jj < dim; jj++) Jk[(size_t)a * dim + jj] = on ? Jk[(size_t)a * dim + jj] / k->sigma : 0.0;
+        }
         r[4 * i + 3] = k->has_time
-                           ? (warp_frame(pp->c, pp->prim, params[0], k->u) - k->frame) / SYNTH_SIGMA_TIME_FRAMES
+                           ? (warp_frame(pp->c, pp->prim, s, k->u) - k->frame) / SYNTH_SIGMA_TIME_FRAMES
                            : 0.0;
+        if (Jk && k->has_time) {
+            double x[MAX_LATENT];
+            memcpy(x, s, (size_t)dim * sizeof *x);
+            for (int jj = pp->nsp; jj < dim; jj++) {
+                double h = 1e-6 * (1 + fabs(s[jj]));
+                x[jj] = s[jj] + h;
+                double up = warp_frame(pp->c, pp->prim, x, k->u);
+                x[jj] = s[jj] - h;
+                double down = warp_frame(pp->c, pp->prim, x, k->u);
+                x[jj] = s[jj];
+                Jk[(size_t)3 * dim + jj] = (up - down) / (2 * h) / SYNTH_SIGMA_TIME_FRAMES;
+            }
+        }
     }
     return 0;
 }
@@ -904,7 +978,7 @@ static int problem_refine(prim_problem *pp, double *x, double *cost)
         if (solver_add_residual(sp, &rs) < 0) rc = -1;
     }
     if (!rc && pp->nkeys) {
-        rs.nresiduals = 4 * pp->nkeys, rs.fn = res_keys, rs.analytic_jacobian = 0;
+        rs.nresiduals = 4 * pp->nkeys, rs.fn = res_keys, rs.analytic_jacobian = 1;
         if (solver_add_residual(sp, &rs) < 0) rc = -1;
     }
     if (!rc && pp->has_seam) {
