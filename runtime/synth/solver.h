@@ -118,7 +118,7 @@ int solver_evaluate_cost(solver_problem *p, double *cost);
  * (linear_solver and max_time_s are not used; function_tolerance is relative
  * to the initial cost).  Returns 0 with x holding a usable point, -1 when the
  * callback fails or the arguments are invalid (reported to d). */
-#define SOLVER_SMALL_MAX 64
+#define SOLVER_SMALL_MAX 256
 int solver_solve_small(double *x, int n, const double *lo, const double *hi, int nres, solver_residual_fn fn,
                        void *user, const solver_options *o, solver_result *result, diag_sink *d);
 

@@ -15,7 +15,7 @@
 
 #define MAX_OPTIONS 16       /* graph successors tried per step */
 #define MAX_WINDOW 8
-#define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension */
+#define MAX_LATENT 256       /* scratch bound on a primitive's latent dimension (<= SOLVER_SMALL_MAX) */
 #define SYNTH_SIGMA_GROUND_CM 1.0 /* an ankle's height at a reach's contact, from the mean motion's */
 #define SYNTH_SHORT_STEP_SHARE 0.75 /* a sidestep shorter than this share of the captured one is stepped on the spot */
 #define SYNTH_SETTLE_FRAMES 6  /* a composed hold's first frames: the motion decelerating to rest */
@@ -950,10 +950,37 @@ static void latent_solver_options(const synth_ctx *c, solver_options *so)
     so->linear_solver = SOLVER_LINEAR_DENSE_NORMAL_CHOLESKY; /* small, well-conditioned (the GMM term) */
 }
 
+/* A latent problem's terms as one residual vector for solver_solve_small. */
+#define LATENT_TERMS 5
+typedef struct {
+    const prim_problem *pp;
+    int nterms, nres;
+    int count[LATENT_TERMS];
+    solver_residual_fn fn[LATENT_TERMS];
+} latent_terms;
+
+static void latent_term(latent_terms *t, solver_residual_fn fn, int count)
+{
+    t->fn[t->nterms] = fn;
+    t->count[t->nterms++] = count;
+    t->nres += count;
+}
+
+static int res_stacked(void *user, const double *const *params, double *r, double **jac)
+{
+    const latent_terms *t = user;
+    int dim = t->pp->dim, row = 0;
+    for (int i = 0; i < t->nterms; i++) {
+        double *J[1] = {jac && jac[0] ? jac[0] + (size_t)row * dim : NULL};
+        if (t->fn[i]((void *)t->pp, params, r + row, jac ? J : NULL)) return -1;
+        row += t->count[i];
+    }
+    return 0;
+}
+
 static int problem_refine(prim_problem *pp, double *x, double *cost)
 {
     synth_ctx *c = pp->c;
-    const model_primitive *p = &c->m->prims[pp->prim];
     const prim_aux *ax = &c->aux[pp->prim];
     int dim = pp->dim;
     double *y = malloc((size_t)dim * sizeof *y);
@@ -961,48 +988,26 @@ static int problem_refine(prim_problem *pp, double *x, double *cost)
     problem_set_natural(pp, x);
     memcpy(y, x, (size_t)dim * sizeof *x);
 
+    /* one small dense problem: the terms' residuals stacked (solver_solve_small) */
+    latent_terms t = {pp, 0, 0, {0}, {NULL}};
+    if (pp->has_pos) latent_term(&t, res_pos, 2);
+    if (pp->has_face) latent_term(&t, res_face, 1);
+    if (pp->nkeys) latent_term(&t, res_keys, 4 * pp->nkeys);
+    if (pp->has_seam) latent_term(&t, res_seam_compressed, pp->nsp);
+    latent_term(&t, res_natural, dim);
     /* solver faults are not the user's: a failed solve keeps the initial guess */
     diag_sink quiet;
     diag_sink_init(&quiet);
-    solver_problem *sp = solver_problem_new(&quiet);
-    int rc = sp ? 0 : -1;
-    int blk = sp ? solver_add_block(sp, x, dim) : -1;
-    if (blk < 0 || solver_set_block_bounds(sp, blk, ax->lo, ax->hi)) rc = -1;
-    solver_residual rs = {.nblocks = 1, .blocks = &blk, .user = pp, .loss = SOLVER_LOSS_NONE};
-    if (!rc && pp->has_pos) {
-        rs.nresiduals = 2, rs.fn = res_pos, rs.analytic_jacobian = 1;
-        if (solver_add_residual(sp, &rs) < 0) rc = -1;
+    solver_options so;
+    latent_solver_options(c, &so);
+    solver_result res;
+    if (solver_solve_small(x, dim, ax->lo, ax->hi, t.nres, res_stacked, &t, &so, &res, &quiet)) {
+        memcpy(x, y, (size_t)dim * sizeof *x);
+        c->st.solver_failures++;
     }
-    if (!rc && pp->has_face) {
-        rs.nresiduals = 1, rs.fn = res_face, rs.analytic_jacobian = 1;
-        if (solver_add_residual(sp, &rs) < 0) rc = -1;
-    }
-    if (!rc && pp->nkeys) {
-        rs.nresiduals = 4 * pp->nkeys, rs.fn = res_keys, rs.analytic_jacobian = 1;
-        if (solver_add_residual(sp, &rs) < 0) rc = -1;
-    }
-    if (!rc && pp->has_seam) {
-        rs.nresiduals = pp->nsp, rs.fn = res_seam_compressed, rs.analytic_jacobian = 1;
-        if (solver_add_residual(sp, &rs) < 0) rc = -1;
-    }
-    if (!rc) {
-        rs.nresiduals = dim, rs.fn = res_natural, rs.analytic_jacobian = 1;
-        if (solver_add_residual(sp, &rs) < 0) rc = -1;
-    }
-    if (!rc) {
-        solver_options so;
-        latent_solver_options(c, &so);
-        solver_result res;
-        if (solver_solve(sp, &so, &res)) {
-            memcpy(x, y, (size_t)dim * sizeof *x);
-            c->st.solver_failures++;
-        }
-        keep_natural(c, pp->prim, x, y, dim);
-    }
-    solver_problem_free(sp);
+    keep_natural(c, pp->prim, x, y, dim);
     diag_sink_free(&quiet);
     free(y);
-    if (rc) return diag_error(c->d, NULL, 0, 0, "could not set up the optimisation of %s", p->name);
     *cost = problem_cost(pp, x);
     return 0;
 }
