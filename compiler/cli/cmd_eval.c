@@ -17,14 +17,28 @@ static const char usage[] =
     "  --model MODEL   with the sidecar: judge each seam against the model's own\n"
     "                  accelerations of the two primitives it joins (decoded samples)\n"
     "  --limits-ref F  standing pose (frame 0 of F) the joint limits are relative to;\n"
-    "                  default: the motion's own frame 0\n"
+    "                  default: with --model the model's standing pose (what synthesis\n"
+    "                  limits its IK by), else the motion's own frame 0\n"
     "  --json          print the figures as JSON\n";
 
-/* Joint limits against a given standing pose (errors are errors), or the
- * motion's own first frame (a skeleton the limits do not fit is only noted). */
+/* Joint limits against a given standing pose (errors are errors), the
+ * model's, or the motion's own first frame (a skeleton the limits do not fit
+ * is only noted). */
 static int add_limits(meval_report *r, const char *file, const skeleton *s, const motion *m, const char *ref_path,
-                      diag_sink *d)
+                      const motion_model *model, const char *model_path, diag_sink *d)
 {
+    if (!ref_path && model) {
+        motion rm;
+        if (motion_init(&rm, 1, model->skel.njoints, model->fps)) return diag_error(d, model_path, 0, 0, "out of memory");
+        model_decoder *dec = model_decoder_create(model, d);
+        int rc = dec ? 0 : -1;
+        if (!rc && model_standing_pose(model, dec, motion_trans(&rm, 0), motion_rot(&rm, 0)))
+            rc = diag_error(d, model_path, 0, 0, "the model has no start primitive to take a standing pose from");
+        if (!rc) rc = meval_limits(r, s, m, model_path, &model->skel, &rm, d);
+        model_decoder_destroy(dec);
+        motion_free(&rm);
+        return rc;
+    }
     if (ref_path) {
         skeleton rs;
         motion rm;
@@ -65,15 +79,12 @@ int cmd_eval(int argc, char **argv)
     int rc = CLI_INPUT_ERROR;
     if (cli_load_motion_sidecar(file, sidecar_path, &s, &m, &sc, &d) == 0) {
         if (meval_run(sidecar_path ? sidecar_path : file, &s, &m, sidecar_path ? &sc : NULL, &r, &d) == 0) {
-            int ok = add_limits(&r, file, &s, &m, ref_path, &d) == 0;
-            if (ok && model_path) {
-                motion_model model;
-                ok = model_load(model_path, &model, &d) == 0;
-                if (ok) {
-                    ok = meval_model_seams(&r, &model, model_path, &s, &sc, &d) == 0;
-                    model_free(&model);
-                }
-            }
+            motion_model model;
+            int have_model = 0, ok = 1;
+            if (model_path) ok = have_model = model_load(model_path, &model, &d) == 0;
+            if (ok) ok = add_limits(&r, file, &s, &m, ref_path, have_model ? &model : NULL, model_path, &d) == 0;
+            if (ok && have_model) ok = meval_model_seams(&r, &model, model_path, &s, &sc, &d) == 0;
+            if (have_model) model_free(&model);
             if (ok) {
                 if (json) meval_print_json(stdout, &r);
                 else meval_print_text(stdout, &r);

@@ -137,14 +137,20 @@ void mirror_copy_side(const mirror_map *m, int side_root, double facing, quat *r
     const skeleton *s = m->skel;
     quat g[SKEL_MAX_JOINTS];
     unsigned char in[SKEL_MAX_JOINTS] = {0};
+    quat gm[SKEL_MAX_JOINTS]; /* the mirrored pose's global rotations, where needed */
     global_rotations(s, rot, g);
+    /* the side's local rotations are the mirror image's, relative to its own parent (the chest seen in the
+     * mirror): the copied arm hangs from the chest as the other one does even when the chest leans or
+     * twists, which a mirror of the world pose would turn against the real chest */
+    int top = s->joints[side_root].parent;
+    if (top >= 0) gm[top] = quat_mul(reflect_rot(g[m->joint[top]], facing), m->corr[m->joint[top]]);
     for (int j = 0; j < s->njoints; j++) {
         int p = s->joints[j].parent;
         in[j] = j == side_root || (p >= 0 && in[p]);
         if (!in[j]) continue;
         int src = m->joint[j];
-        quat gj = quat_mul(reflect_rot(g[src], facing), m->corr[src]);
-        g[j] = gj;
-        rot[j] = quat_hemisphere(quat_normalize(quat_mul(quat_conj(g[p]), gj)), rot[j]);
+        gm[j] = quat_mul(reflect_rot(g[src], facing), m->corr[src]);
+        quat local = p >= 0 ? quat_mul(quat_conj(gm[p]), gm[j]) : gm[j];
+        rot[j] = quat_hemisphere(quat_normalize(local), rot[j]);
     }
 }

@@ -42,8 +42,10 @@ vec3 mirror_point(vec3 p, vec3 origin, double facing);
 
 /* Replaces the joints of one side's arm subtree — the descendants of
  * `side_root` (e.g. Shoulder_L) and itself — by the mirror image of the other
- * side's, across the plane of facing `facing`: a symmetric two-handed reach
- * from a one-handed one.  rot: local rotations of one pose, changed in place. */
+ * side's: their local rotations become those of the mirrored pose (facing
+ * `facing`), so the copy hangs from the chest as the other side does however
+ * the chest leans or twists.  A symmetric two-handed reach from a one-handed
+ * one.  rot: local rotations of one pose, changed in place. */
 void mirror_copy_side(const mirror_map *m, int side_root, double facing, quat *rot);
 
 #endif

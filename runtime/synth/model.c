@@ -375,3 +375,20 @@ int model_decode(model_decoder *dec, int prim, const double *x, motion *out, int
         }
     return n;
 }
+
+int model_standing_pose(const motion_model *m, model_decoder *dec, vec3 *trans, quat *rot)
+{
+    int prim = -1;
+    for (int i = 0; i < m->nprims; i++)
+        if (m->prims[i].type == MODEL_PRIM_START &&
+            (prim < 0 || m->prims[i].stats.nsamples > m->prims[prim].stats.nsamples))
+            prim = i;
+    if (prim < 0) return -1;
+    const model_primitive *p = &m->prims[prim];
+    double *params = malloc((size_t)p->nframes * p->ndims * sizeof *params);
+    if (!params) return -1;
+    model_decode_canonical(dec, prim, p->density.means, params);
+    model_params_to_pose(m, params, trans, rot);
+    free(params);
+    return 0;
+}

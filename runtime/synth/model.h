@@ -154,4 +154,11 @@ void model_decode_canonical(model_decoder *dec, int prim, const double *x, doubl
 /* Converts canonical frame parameters (one frame, ndims values) to a pose. */
 void model_params_to_pose(const motion_model *m, const double *params, vec3 *trans, quat *rot);
 
+/* The model's standing pose (local translations and rotations): the first
+ * frame, at its GMM's first mean, of the start primitive with the most
+ * training clips — reaches and walks start from a relaxed stance.  The reference of the joint limits (ik.h) and of the
+ * mirror (mirror.h).  -1 when the model has no start primitive or on
+ * allocation failure. */
+int model_standing_pose(const motion_model *m, model_decoder *dec, vec3 *trans, quat *rot);
+
 #endif

@@ -1927,9 +1927,14 @@ int synth_hold(synth_ctx *c, int n)
 ik_rig *synth_rig(synth_ctx *c)
 {
     if (c->has_rig) return &c->rig;
-    if (synth_ensure_pose(c)) return NULL;
-    int f = c->out.n - 1;
-    if (ik_rig_init(&c->rig, &c->m->skel, out_trans(c, f), out_rot(c, f), c->d)) return NULL;
+    if (synth_ensure_pose(c)) return NULL; /* its users then edit a pose */
+    /* the joint limits are relative to the model's standing pose (where a plan happens to be when the
+     * first edit needs them would shift them) */
+    vec3 trans[SKEL_MAX_JOINTS];
+    quat rot[SKEL_MAX_JOINTS];
+    if (model_standing_pose(c->m, c->dec, trans, rot))
+        return diag_error(c->d, NULL, 0, 0, "the model has no start primitive to take a standing pose from"), NULL;
+    if (ik_rig_init(&c->rig, &c->m->skel, trans, rot, c->d)) return NULL;
     c->has_rig = 1;
     return &c->rig;
 }
@@ -2126,22 +2131,17 @@ static void ctx_free(synth_ctx *c)
     if (c->has_rig) ik_rig_free(&c->rig);
 }
 
-/* The mirror map, measured on the model's standing pose: the first frame of
- * its first start primitive at the GMM's first mean.  Without joint pairs the
- * synthesis goes on without mirrored variants (has_mirror 0). */
+/* The mirror map, measured on the model's standing pose.  Without joint
+ * pairs the synthesis goes on without mirrored variants (has_mirror 0). */
 static void init_mirror(synth_ctx *c)
 {
-    int prim = -1;
-    for (int i = 0; i < c->m->nprims && prim < 0; i++)
-        if (c->m->prims[i].type == MODEL_PRIM_START) prim = i;
-    if (prim < 0) return;
-    if (model_decode(c->dec, prim, c->m->prims[prim].density.means, &c->tmp, 0, NULL) < 1) return;
-    vec3 gp[SKEL_MAX_JOINTS];
-    quat gr[SKEL_MAX_JOINTS];
-    fk_frame(&c->m->skel, &c->tmp, 0, gp, gr);
+    vec3 trans[SKEL_MAX_JOINTS], gp[SKEL_MAX_JOINTS];
+    quat rot[SKEL_MAX_JOINTS], gr[SKEL_MAX_JOINTS];
+    if (model_standing_pose(c->m, c->dec, trans, rot)) return;
+    fk_pose(&c->m->skel, trans, rot, gp, gr);
     diag_sink quiet;
     diag_sink_init(&quiet);
-    c->has_mirror = !mirror_init(&c->mirror, &c->m->skel, motion_rot(&c->tmp, 0), synth_body_facing(c, gp, gr), &quiet);
+    c->has_mirror = !mirror_init(&c->mirror, &c->m->skel, rot, synth_body_facing(c, gp, gr), &quiet);
     diag_sink_free(&quiet);
     /* mirrored hands are what the variants are for */
     int left = c->tracks[SYNTH_TRACK_LEFT].joint, right = c->tracks[SYNTH_TRACK_RIGHT].joint;

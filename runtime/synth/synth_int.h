@@ -126,7 +126,7 @@ double synth_body_facing(const synth_ctx *c, const vec3 *gpos, const quat *grot)
 /* Appends n copies of the last frame (a standing start pose first when empty). */
 int synth_hold(synth_ctx *c, int n);
 int synth_ensure_pose(synth_ctx *c);
-/* The IK rig, built from the last output frame at its first use (a standing pose: actions ask before they move). */
+/* The IK rig: anatomical frames and joint limits relative to the model's standing pose (model_standing_pose). */
 ik_rig *synth_rig(synth_ctx *c);
 /* The model's primitives of one action name ("pickRight"). */
 void synth_prims_named(const motion_model *m, const char *action, prim_set *s);
