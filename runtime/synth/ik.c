@@ -692,10 +692,21 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);
         memcpy(prev_targets, targets, sizeof(ik_target) * (size_t)nt);
         prev_nt = nt;
+        /* the carried start stays within the limits (or the unedited pose where that is beyond them): the
+         * solve lets a joint stay where its start is, so a start carried past a limit would walk the edit
+         * past it frame by frame */
         if (same_chain)
             for (int k = 0; k < chain.njoints; k++) {
                 int j = chain.joints[k];
-                rot[j] = quat_normalize(quat_mul(rot[j], quat_slerp(quat_identity(), delta[k], IK_EDIT_CARRY)));
+                const ik_joint *jt = &rig->joints[j];
+                quat carried = quat_normalize(quat_mul(rot[j], quat_slerp(quat_identity(), delta[k], IK_EDIT_CARRY)));
+                vec3 own = ik_joint_coords(rig, j, rot[j]), cc = ik_joint_coords(rig, j, carried);
+                double v[3];
+                for (int i = 0; i < 3; i++) {
+                    double lo = fmin(jt->lo[i], vec3_get(own, i)), hi = fmax(jt->hi[i], vec3_get(own, i));
+                    v[i] = fmin(fmax(vec3_get(cc, i), lo), hi);
+                }
+                rot[j] = quat_hemisphere(ik_joint_rotation(rig, j, vec3_make(v[0], v[1], v[2])), carried);
             }
         if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0) {
             free(prev_in);

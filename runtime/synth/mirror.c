@@ -74,6 +74,7 @@ int mirror_init(mirror_map *m, const skeleton *s, const quat *ref_rot, double fa
     memset(m, 0, sizeof *m);
     int n = s->njoints;
     m->skel = s;
+    m->facing = facing;
     m->joint = malloc((size_t)n * sizeof *m->joint);
     m->corr = malloc((size_t)n * sizeof *m->corr);
     quat *g = malloc((size_t)n * sizeof *g);
@@ -132,7 +133,7 @@ void mirror_pose(const mirror_map *m, double facing, const quat *rot, quat *out)
     for (int j = 0; j < s->njoints; j++) out[j] = quat_hemisphere(out[j], rot[m->joint[j]]);
 }
 
-void mirror_copy_side(const mirror_map *m, int side_root, double facing, quat *rot)
+void mirror_copy_side(const mirror_map *m, int side_root, quat *rot)
 {
     const skeleton *s = m->skel;
     quat g[SKEL_MAX_JOINTS];
@@ -140,8 +141,9 @@ void mirror_copy_side(const mirror_map *m, int side_root, double facing, quat *r
     quat gm[SKEL_MAX_JOINTS]; /* the mirrored pose's global rotations, where needed */
     global_rotations(s, rot, g);
     /* the side's local rotations are the mirror image's, relative to its own parent (the chest seen in the
-     * mirror): the copied arm hangs from the chest as the other one does even when the chest leans or
-     * twists, which a mirror of the world pose would turn against the real chest */
+     * mirror), across the reference pose's plane: relative rotations mirror the same way whatever the body
+     * does, where a mirror of the world pose would turn the arm against a chest that leans or twists */
+    double facing = m->facing;
     int top = s->joints[side_root].parent;
     if (top >= 0) gm[top] = quat_mul(reflect_rot(g[m->joint[top]], facing), m->corr[m->joint[top]]);
     for (int j = 0; j < s->njoints; j++) {

@@ -22,6 +22,7 @@ typedef struct {
     const skeleton *skel;  /* borrowed */
     int *joint;            /* [njoints] the mirror joint of each joint */
     quat *corr;            /* [njoints] C_j */
+    double facing;         /* the reference pose's (radians) */
 } mirror_map;
 
 /* Pairs the joints by name (suffixes _L/_R, l/r prefixes, Left/Right inside
@@ -42,10 +43,11 @@ vec3 mirror_point(vec3 p, vec3 origin, double facing);
 
 /* Replaces the joints of one side's arm subtree — the descendants of
  * `side_root` (e.g. Shoulder_L) and itself — by the mirror image of the other
- * side's: their local rotations become those of the mirrored pose (facing
- * `facing`), so the copy hangs from the chest as the other side does however
- * the chest leans or twists.  A symmetric two-handed reach from a one-handed
- * one.  rot: local rotations of one pose, changed in place. */
-void mirror_copy_side(const mirror_map *m, int side_root, double facing, quat *rot);
+ * side's relative to their parent (the chest): local rotations mirrored
+ * across the sagittal plane of the reference pose, where the mirror map was
+ * measured, so the copy hangs from the chest as the other side does however
+ * the body faces, leans or twists.  A symmetric two-handed reach from a
+ * one-handed one.  rot: local rotations of one pose, changed in place. */
+void mirror_copy_side(const mirror_map *m, int side_root, quat *rot);
 
 #endif

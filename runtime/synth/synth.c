@@ -1085,8 +1085,6 @@ static void apply_variant(synth_ctx *c, int prim, int n, prim_variant variant)
     if (variant == VARIANT_AS_CAPTURED) return;
     int side_root = variant == VARIANT_SYMMETRIC ? symmetric_side_root(c, prim) : -1;
     quat mirrored[SKEL_MAX_JOINTS];
-    vec3 gp[SKEL_MAX_JOINTS];
-    quat gr[SKEL_MAX_JOINTS];
     for (int k = 0; k < n; k++) {
         quat *rt = motion_rot(&c->tmp, k);
         if (variant == VARIANT_MIRRORED) {
@@ -1095,8 +1093,7 @@ static void apply_variant(synth_ctx *c, int prim, int n, prim_variant variant)
             vec3 *tr = motion_trans(&c->tmp, k);
             tr[c->root].x = -tr[c->root].x;
         } else if (side_root >= 0) {
-            fk_frame(&c->m->skel, &c->tmp, k, gp, gr);
-            mirror_copy_side(&c->mirror, side_root, synth_body_facing(c, gp, gr), rt);
+            mirror_copy_side(&c->mirror, side_root, rt);
         }
     }
 }

@@ -62,8 +62,8 @@ static void test_copied_side_hangs_from_the_chest(void **state)
         quat upright[SKEL_MAX_JOINTS], leaning[SKEL_MAX_JOINTS];
         lean_chest(&fx, f, 0, upright);
         lean_chest(&fx, f, 0.6, leaning);
-        mirror_copy_side(&mm, shoulder_l, 0, upright);
-        mirror_copy_side(&mm, shoulder_l, 0, leaning);
+        mirror_copy_side(&mm, shoulder_l, upright);
+        mirror_copy_side(&mm, shoulder_l, leaning);
         /* the copied side's local rotations do not depend on how the chest is turned */
         for (int p = 0; p < 4; p++) {
             int l = test_rig_joint(&fx, arm_pairs[p][1]);
