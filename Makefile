@@ -154,9 +154,10 @@ check: deps
 MODEL := build/models/default.model
 
 # The default model, trained from the capture when missing, or when the manifest, a joint map or the
-# model store (its schema version) changed.
+# code that trains it (offline pipeline, motion core, model store) changed.
 model: $(MODEL)
-$(MODEL): examples/models/default.train $(wildcard examples/models/*.map) runtime/synth/model_store.h
+$(MODEL): examples/models/default.train $(wildcard examples/models/*.map) $(OFFLINE_SRC) $(CORE_SRC) \
+	runtime/synth/model_store.c runtime/synth/model_store.h
 	@$(MAKE) --no-print-directory B=build/rel all
 	@mkdir -p $(@D)
 	build/rel/motionc train $< -o $@ --mocap $(MOCAP) --quiet

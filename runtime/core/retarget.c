@@ -755,6 +755,33 @@ static void retarget_frame(const skeleton *src, const motion *m, int f, const sk
     }
 }
 
+/* A limb end's roll in the source's first frame (a standing start) is the two
+ * skeletons' conventions, not a turn of the forearm: it is taken into the end's
+ * alignment, so only the roll the clip adds moves into the forearm. */
+static int cancel_start_roll(const skeleton *src, const motion *m, const skeleton *dst, retarget_plan *p)
+{
+    if (m->nframes < 1) return 0;
+    int roll_to[SKEL_MAX_JOINTS], any = 0;
+    memcpy(roll_to, p->roll_to, sizeof roll_to);
+    for (int j = 0; j < dst->njoints; j++) any |= roll_to[j] >= 0, p->roll_to[j] = -1;
+    if (!any) return 0;
+    motion first;
+    if (motion_init(&first, 1, dst->njoints, m->fps)) return -1;
+    retarget_frame(src, m, 0, dst, p, &first);
+    memcpy(p->roll_to, roll_to, sizeof roll_to);
+    for (int h = 0; h < dst->njoints; h++) {
+        if (roll_to[h] < 0) continue;
+        vec3 b = vec3_norm(dst->joints[h].offset);
+        quat t = quat_twist(quat_mul(motion_rot(&first, 0)[h], quat_conj(p->ref_local[h])), b);
+        if (t.w < 0) t = quat_neg(t);
+        double roll = 2 * atan2(vec3_dot(vec3_make(t.x, t.y, t.z), b), t.w);
+        vec3 along = quat_rotate(quat_conj(p->ref_local[h]), b);
+        p->align[h] = quat_normalize(quat_mul(p->align[h], quat_from_axis_angle(along, -roll)));
+    }
+    motion_free(&first);
+    return 0;
+}
+
 /* Shifts the pelvis path vertically so that the target's lowest foot point over
  * the clip sits at the reference clearance.  The pelvis' ancestors are unmapped
  * (the map follows the hierarchies), so its parent's frame never changes. */
@@ -793,6 +820,8 @@ int retarget_motion_ref(const skeleton *src_skel, const motion *src, const skele
     if (!p) return diag_error(d, name, 0, 0, "out of memory");
     int rc = build_plan(src_skel, dst_skel, dst_ref, map, p, d);
     if (rc == 0) align_limb_rolls(src_skel, src, dst_skel, dst_ref, p);
+    if (rc == 0 && cancel_start_roll(src_skel, src, dst_skel, p))
+        rc = diag_error(d, name, 0, 0, "out of memory");
     if (rc == 0 && motion_init(out, src->nframes, dst_skel->njoints, src->fps)) {
         rc = diag_error(d, name, 0, 0, "out of memory for %d frames", src->nframes);
     }

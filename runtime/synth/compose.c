@@ -69,6 +69,8 @@
 #define COMPOSE_LOOK_TURN_S 0.3
 #define COMPOSE_LOOK_TURN_S_PER_90 0.35
 #define COMPOSE_LOOK_BACK_S 0.5
+#define COMPOSE_LOOK_TURN_DEG 60.0      /* a point this far to the side is turned towards first ... */
+#define COMPOSE_LOOK_KEEP_DEG 20.0      /* ... until it is this far off, which the neck and head take */
 #define COMPOSE_CARRY_HEIGHT_CM 100.0  /* an object in both hands: height of the hands */
 #define COMPOSE_CARRY_FORWARD_CM 35.0  /* and their distance in front of the hips */
 #define COMPOSE_TURN_STEP_S 0.65       /* a step of the turn in place (both feet): calm, not brisk */
@@ -301,6 +303,21 @@ static int choose_reach(synth_ctx *c, const action_run *ar, int hands, const vec
 
 /* ---------------------------------------------------------------- tracks */
 
+/* The chain joint every other chain joint hangs from (0, the root, when none does). */
+static int chain_top(const skeleton *s, const ik_chain *chain)
+{
+    for (int a = 0; a < chain->njoints; a++) {
+        int top = chain->joints[a], all = 1;
+        for (int b = 0; b < chain->njoints && all; b++) {
+            int j = chain->joints[b];
+            while (j >= 0 && j != top) j = s->joints[j].parent;
+            all = j == top;
+        }
+        if (all) return top;
+    }
+    return 0;
+}
+
 /* The chains and axes of the tracks, from the rig's reference pose. */
 static int init_tracks(synth_ctx *c)
 {
@@ -327,6 +344,8 @@ static int init_tracks(synth_ctx *c)
         h->axis = quat_rotate(quat_conj(gr[h->joint]), rig->forward); /* the gaze: the body's forward in the head's frame */
     else
         h->joint = -1;
+    for (int i = 0; i < SYNTH_NTRACKS; i++)
+        if (c->tracks[i].joint >= 0) c->tracks[i].top = chain_top(&c->m->skel, &c->tracks[i].chain);
     diag_sink_free(&quiet);
     return 0;
 }
@@ -801,6 +820,13 @@ int compose_run_look(synth_ctx *c, action_run *ar)
     if (init_tracks(c)) return -1;
     track *t = &c->tracks[SYNTH_TRACK_HEAD];
     if (t->joint < 0) return diag_error(c->d, NULL, 0, 0, "look_at: the skeleton has no head chain");
+    /* the neck and head turn some 80 degrees: a point further to the side is faced first, on the spot */
+    vec3 b = body_point(c, pr->look_at);
+    double az = atan2(b.x, b.z), keep = COMPOSE_LOOK_KEEP_DEG * GEOM_DEG, turned = 0;
+    if (fabs(az) > COMPOSE_LOOK_TURN_DEG * GEOM_DEG && hypot(b.x, b.z) > 10.0) {
+        if (step_to(c, ar, c->pos, c->heading + az - (az > 0 ? keep : -keep), "turnToLook")) return -1;
+        turned = 1;
+    }
     /* the angle the gaze turns decides how long the head takes */
     vec3 gp[SKEL_MAX_JOINTS];
     quat gr[SKEL_MAX_JOINTS];
@@ -817,9 +843,10 @@ int compose_run_look(synth_ctx *c, action_run *ar)
     track_seg seg = seg_make(TRACK_AIM, base + turn, base + n, pr->look_at, pr->look_at, turn,
                              frames_of(c, COMPOSE_LOOK_BACK_S));
     if (add_seg(c, t, seg)) return -1;
-    char text[200];
-    snprintf(text, sizeof text, "composed: the body holds, neck and head aim at the point by IK (joint limits) in "
-             "%.2f s, turning back over %.2f s of what follows", turn / c->m->fps, COMPOSE_LOOK_BACK_S);
+    char text[240];
+    snprintf(text, sizeof text, "composed: %sthe body holds, neck and head aim at the point by IK (joint limits) in "
+             "%.2f s, turning back over %.2f s of what follows", turned ? "steps on the spot to turn towards it; " : "",
+             turn / c->m->fps, COMPOSE_LOOK_BACK_S);
     return add_composition(c, ar, text);
 }
 

@@ -464,6 +464,8 @@ static int validate(const ik_rig *rig, const ik_chain *chain, const ik_target *t
         const ik_target *tg = &targets[t];
         if (tg->joint < 0 || tg->joint >= s->njoints)
             return diag_error(d, NULL, 0, 0, "ik: target joint %d is not in the skeleton", tg->joint);
+        if (tg->top < 0 || tg->top >= s->njoints)
+            return diag_error(d, NULL, 0, 0, "ik: target top joint %d is not in the skeleton", tg->top);
         if (target_residual_count(tg) == 0)
             return diag_error(d, NULL, 0, 0, "ik: target on '%s' has no position, orientation or aim",
                               s->joints[tg->joint].name);
@@ -509,7 +511,9 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
             lo[3 * k + i] = fmin(jt->lo[i], ci);
             hi[3 * k + i] = fmax(jt->hi[i], ci);
         }
-        for (int t = 0; t < ntargets; t++) pr->moves[t][k] = (unsigned char)is_ancestor_or_self(s, j, targets[t].joint);
+        for (int t = 0; t < ntargets; t++)
+            pr->moves[t][k] = (unsigned char)(is_ancestor_or_self(s, j, targets[t].joint) &&
+                                              is_ancestor_or_self(s, targets[t].top, j));
     }
     int nres = 3 * n;
     for (int t = 0; t < ntargets; t++) nres += target_residual_count(&targets[t]);
@@ -525,6 +529,10 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
      * iterations after that creep along the directions only the weak regulariser sees) */
     so.function_tolerance = 1e-6;
     so.parameter_tolerance = 1e-4;
+    /* damped first steps (Ceres' default radius is 1e4): a target out of reach leaves the joints on their bounds, and an undamped
+     * Gauss-Newton step from there can land on the opposite bounds (the neck flipping from frame to
+     * frame) where the next frame's start stays */
+    so.initial_trust_region_radius = 1000;
     ik_report rep = {0};
     double worst = HUGE_VAL, kept[3 * IK_MAX_CHAIN];
     for (int pass = 0; pass <= o.refine_passes; pass++) {

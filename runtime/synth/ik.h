@@ -114,7 +114,10 @@ int ik_chain_merge(ik_chain *a, const ik_chain *b, diag_sink *d);
 
 /* What one end effector should reach; any of the three parts may be used.
  * Weights scale the residuals: position in cm, orientation and aim in cm per
- * radian (a weight of 0 selects the default: 1, 20 and 20). */
+ * radian (a weight of 0 selects the default: 1, 20 and 20).  Only free joints
+ * at or below `top` move it (0, the skeleton root, leaves every ancestor):
+ * with several targets on one merged chain, a gaze kept to the neck is not
+ * met by turning the spine the arm's target brought in. */
 typedef struct {
     int joint;
     int has_position;
@@ -125,6 +128,7 @@ typedef struct {
     vec3 aim_axis;        /* unit direction in the joint's local frame ... */
     vec3 aim_point;       /* ... that should point at this global point */
     double position_weight, orientation_weight, aim_weight;
+    int top;
 } ik_target;
 
 typedef struct {

@@ -1067,7 +1067,7 @@ static int seam_from_plan(synth_ctx *c, const prim_problem *pp, const double *x,
 
 /* Decodes a primitive, places it at the current state and appends it; the
  * join frame is shared with the output's last frame and the pose and velocity
- * mismatch there decays over SYNTH_SEAM_BLEND_FRAMES.  *first receives the
+ * mismatch there decays over SYNTH_SEAM_BLEND_FRAMES or more (synth.h).  *first receives the
  * output frame of the primitive's frame 0; labels[i] its label frames (output). */
 /* The shoulder whose arm a symmetric variant of prim replaces: the one of the
  * hand its action does not name ("pickRight": the left shoulder). */
@@ -1131,7 +1131,6 @@ static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant var
         memcpy(c->out.rot, c->tmp.rot, (size_t)n * nj * sizeof(quat));
     } else {
         int last = c->out.n - 1, prev = last > 0 ? last - 1 : last;
-        int K = n - 1 < SYNTH_SEAM_BLEND_FRAMES ? n - 1 : SYNTH_SEAM_BLEND_FRAMES;
         /* offsets (half rotation vectors; root position) and their rates at the join */
         vec3 xr[SKEL_MAX_JOINTS], vr[SKEL_MAX_JOINTS];
         const quat *qa = out_rot(c, last), *qb = out_rot(c, prev);
@@ -1146,6 +1145,12 @@ static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant var
         vec3 pa = out_trans(c, last)[root], pb = out_trans(c, prev)[root];
         vec3 p0 = motion_trans(&c->tmp, 0)[root], p1 = motion_trans(&c->tmp, n > 1 ? 1 : 0)[root];
         vec3 xp = vec3_sub(pa, p0), vp = vec3_sub(vec3_sub(pa, pb), vec3_sub(p1, p0));
+        /* the decay (1 + 3u)(1 - u)^3 of an offset x0 over K frames moves at most 16/9 x0 / K per frame */
+        double most = vec3_len(xp) / SYNTH_SEAM_CM_PER_FRAME;
+        for (int j = 0; j < nj; j++) most = fmax(most, 2 * vec3_len(xr[j]) / (SYNTH_SEAM_DEG_PER_FRAME * GEOM_DEG));
+        int K = (int)ceil(16.0 / 9.0 * most);
+        if (K < SYNTH_SEAM_BLEND_FRAMES) K = SYNTH_SEAM_BLEND_FRAMES;
+        if (K > n - 1) K = n - 1;
         for (int k = 1; k < n; k++) {
             vec3 *dt = out_trans(c, base + k);
             quat *dr = out_rot(c, base + k);

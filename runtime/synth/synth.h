@@ -94,7 +94,11 @@
  * is the previous primitive's last and its heading continues the previous
  * one; the shared join frame appears once, and the remaining pose and velocity
  * mismatch is removed by an offset that decays smoothly over
- * SYNTH_SEAM_BLEND_FRAMES (position and velocity continuous at the join).
+ * SYNTH_SEAM_BLEND_FRAMES, or longer where the mismatch is large, so that no
+ * joint turns faster than SYNTH_SEAM_DEG_PER_FRAME for it (a forearm turned
+ * over at the end of one action and not at the start of the next unwinds over
+ * the reach, not in a third of a second); position and velocity continuous at
+ * the join.
  *
  * Feet: after the last action footlock.h pins each foot where the
  * primitives' contact/liftoff labels say it is down (height and speed
@@ -122,6 +126,8 @@
 #define SYNTH_SIGMA_SEAM_VEL_CM 1.0
 #define SYNTH_LATENT_BOUND_SD 3.0
 #define SYNTH_SEAM_BLEND_FRAMES 10
+#define SYNTH_SEAM_DEG_PER_FRAME 6.0
+#define SYNTH_SEAM_CM_PER_FRAME 3.0
 /* keyframes missed by more than this after IK editing are reported as warnings */
 #define SYNTH_KEY_WARN_CM 2.0
 

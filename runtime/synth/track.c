@@ -64,6 +64,7 @@ static ik_target seg_target(const track *t, vec3 p, int has_dir, vec3 dir)
 {
     ik_target tg = {0};
     tg.joint = t->joint;
+    tg.top = t->top;
     if (t->nsegs && t->segs[0].kind == TRACK_AIM) {
         tg.has_aim = 1;
         tg.aim_axis = t->axis;

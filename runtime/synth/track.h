@@ -36,6 +36,7 @@ typedef struct {
 typedef struct {
     int joint;
     ik_chain chain;  /* the joints the IK may move */
+    int top;         /* the chain's topmost joint: only it and joints below move this track's target */
     vec3 axis;       /* the joint's local axis for TRACK_AIM and directions */
     track_seg *segs; /* in frame order, not overlapping */
     int nsegs, cap;
