@@ -110,14 +110,14 @@ int solver_evaluate_cost(solver_problem *p, double *cost);
  * residual callback of nres residuals with an analytic Jacobian (as above,
  * one block).  Solved by Ceres' TinySolver, Levenberg-Marquardt without the
  * general solver's set-up per solve (which costs more than the iterations of
- * a problem this size), in rounds: the free coordinates are solved
- * unbounded, a round's step is cut back where it leaves the box and the
- * coordinates it stops on are held there, and a held coordinate whose
- * gradient points into the box is freed again, until a round ends inside the
- * box with the held set steady.  Options as for solver_solve
- * (linear_solver and max_time_s are not used; function_tolerance is relative
- * to the initial cost).  Returns 0 with x holding a usable point, -1 when the
- * callback fails or the arguments are invalid (reported to d). */
+ * a problem this size), projected onto the box: the callback sees the
+ * parameters clamped into their bounds and a coordinate beyond its bound gets
+ * a zero Jacobian column, so the steps stop pushing it out; a few rounds
+ * restart from the clamped point, where such coordinates whose gradient
+ * points inwards move in again.  Options as for solver_solve (linear_solver
+ * and max_time_s are not used; function_tolerance is relative to the initial
+ * cost).  Returns 0 with x holding a usable point, -1 when the callback fails
+ * or the arguments are invalid (reported to d). */
 #define SOLVER_SMALL_MAX 256
 int solver_solve_small(double *x, int n, const double *lo, const double *hi, int nres, solver_residual_fn fn,
                        void *user, const solver_options *o, solver_result *result, diag_sink *d);

@@ -517,6 +517,11 @@ extern "C" int solver_solve_small(double *x, int n, const double *lo, const doub
     result->termination = SOLVER_INVALID;
     if (!x || !fn || !o || n < 1 || n > SOLVER_SMALL_MAX || nres < 1 || o->max_iterations < 0)
         return fail(d, "small problem needs 1..SOLVER_SMALL_MAX parameters, residuals, a callback and options");
+    auto callback_failed = [&]() {
+        set_message(result, "the residual callback failed");
+        result->termination = SOLVER_FAILED;
+        return fail(d, result->message);
+    };
     try {
         std::vector<double> lower(n, -HUGE_VAL), upper(n, HUGE_VAL), full(n), jac((size_t)nres * n), res(nres);
         Eigen::VectorXd v(n);
@@ -528,27 +533,24 @@ extern "C" int solver_solve_small(double *x, int n, const double *lo, const doub
             v[i] = std::min(std::max(x[i], lower[i]), upper[i]);
         }
         small_function f{fn, user, n, nres, lower.data(), upper.data(), &full, &jac};
+        if (!f(v.data(), res.data(), nullptr)) return callback_failed();
+        double cost = 0;
+        for (double r : res) cost += 0.5 * r * r;
+        result->initial_cost = cost;
         ceres::TinySolver<small_function> solver;
         solver.options.gradient_tolerance = o->gradient_tolerance;
         solver.options.parameter_tolerance = o->parameter_tolerance;
+        solver.options.function_tolerance = o->function_tolerance * std::max(cost, 1e-300); // TinySolver's is absolute
         solver.options.initial_trust_region_radius = o->initial_trust_region_radius;
         int iterations = 0;
-        bool converged = false;
+        bool converged = false, outside = false;
         for (int round = 0; round < small_rounds && iterations < o->max_iterations; round++) {
             solver.options.max_num_iterations = o->max_iterations - iterations;
             const auto &summary = solver.Solve(f, &v);
-            if (f.failed) {
-                set_message(result, "the residual callback failed");
-                result->termination = SOLVER_FAILED;
-                return fail(d, result->message);
-            }
-            if (round == 0) {
-                result->initial_cost = summary.initial_cost;
-                // TinySolver's function tolerance is on the absolute cost change
-                solver.options.function_tolerance = o->function_tolerance * std::max(summary.initial_cost, 1e-300);
-            }
+            if (f.failed) return callback_failed();
             iterations += std::max(summary.iterations, 0);
-            bool outside = false;
+            cost = summary.final_cost;
+            outside = false;
             for (int i = 0; i < n; i++) {
                 double c = std::min(std::max(v[i], lower[i]), upper[i]);
                 outside |= c != v[i];
@@ -557,16 +559,13 @@ extern "C" int solver_solve_small(double *x, int n, const double *lo, const doub
             converged = summary.status != ceres::TinySolver<small_function>::HIT_MAX_ITERATIONS;
             if (!outside) break;
         }
-        for (int i = 0; i < n; i++) x[i] = v[i];
-        const double *params[1] = {x};
-        if (fn(user, params, res.data(), nullptr) != 0) {
-            set_message(result, "the residual callback failed");
-            result->termination = SOLVER_FAILED;
-            return fail(d, result->message);
+        if (outside) { /* the rounds ran out beyond a bound: the cost at the clamped point */
+            if (!f(v.data(), res.data(), nullptr)) return callback_failed();
+            cost = 0;
+            for (double r : res) cost += 0.5 * r * r;
         }
-        double cost = 0;
-        for (double r : res) cost += r * r;
-        result->final_cost = 0.5 * cost;
+        for (int i = 0; i < n; i++) x[i] = v[i];
+        result->final_cost = cost;
         result->iterations = iterations;
         result->termination = converged ? SOLVER_CONVERGED : SOLVER_NO_CONVERGENCE;
         set_message(result, converged ? "converged" : "iteration limit reached");
