@@ -1932,11 +1932,9 @@ ik_rig *synth_rig(synth_ctx *c)
     if (synth_ensure_pose(c)) return NULL; /* its users then edit a pose */
     /* the joint limits are relative to the model's standing pose (where a plan happens to be when the
      * first edit needs them would shift them) */
-    vec3 trans[SKEL_MAX_JOINTS];
-    quat rot[SKEL_MAX_JOINTS];
-    if (model_standing_pose(c->m, c->dec, trans, rot))
+    if (!c->has_stand)
         return diag_error(c->d, NULL, 0, 0, "the model has no start primitive to take a standing pose from"), NULL;
-    if (ik_rig_init(&c->rig, &c->m->skel, trans, rot, c->d)) return NULL;
+    if (ik_rig_init(&c->rig, &c->m->skel, c->stand_trans, c->stand_rot, c->d)) return NULL;
     c->has_rig = 1;
     return &c->rig;
 }
@@ -2137,13 +2135,13 @@ static void ctx_free(synth_ctx *c)
  * pairs the synthesis goes on without mirrored variants (has_mirror 0). */
 static void init_mirror(synth_ctx *c)
 {
-    vec3 trans[SKEL_MAX_JOINTS], gp[SKEL_MAX_JOINTS];
-    quat rot[SKEL_MAX_JOINTS], gr[SKEL_MAX_JOINTS];
-    if (model_standing_pose(c->m, c->dec, trans, rot)) return;
-    fk_pose(&c->m->skel, trans, rot, gp, gr);
+    vec3 gp[SKEL_MAX_JOINTS];
+    quat gr[SKEL_MAX_JOINTS];
+    if (!c->has_stand) return;
+    fk_pose(&c->m->skel, c->stand_trans, c->stand_rot, gp, gr);
     diag_sink quiet;
     diag_sink_init(&quiet);
-    c->has_mirror = !mirror_init(&c->mirror, &c->m->skel, rot, synth_body_facing(c, gp, gr), &quiet);
+    c->has_mirror = !mirror_init(&c->mirror, &c->m->skel, c->stand_rot, synth_body_facing(c, gp, gr), &quiet);
     diag_sink_free(&quiet);
     /* mirrored hands are what the variants are for */
     int left = c->tracks[SYNTH_TRACK_LEFT].joint, right = c->tracks[SYNTH_TRACK_RIGHT].joint;
@@ -2260,6 +2258,7 @@ static int ctx_init(synth_ctx *c, const motion_model *m, const synth_options *o,
     }
     static const char *const track_names[SYNTH_NTRACKS] = {"LeftHand", "RightHand", "Head"};
     for (int i = 0; i < SYNTH_NTRACKS; i++) c->tracks[i].joint = ir_joint_lookup(&m->skel, track_names[i]);
+    c->has_stand = !model_standing_pose(m, c->dec, c->stand_trans, c->stand_rot);
     init_mirror(c);
     return 0;
 }

@@ -45,6 +45,10 @@ typedef struct synth_ctx {
     int nfacing_chain, facing_chain[SKEL_MAX_JOINTS]; /* those joints and the facing joints, parents first */
     unsigned char facing_rot[SKEL_MAX_JOINTS]; /* per chain entry: its global rotation is used */
     synth_stats st;
+    /* the model's standing pose (model_standing_pose): the reference of the rig and the mirror */
+    vec3 stand_trans[SKEL_MAX_JOINTS];
+    quat stand_rot[SKEL_MAX_JOINTS];
+    int has_stand;
     ik_rig rig;
     int has_rig;
     /* what was placed, for the foot locking and IK editing after the last action */
