@@ -138,6 +138,13 @@ static inline quat quat_twist(quat q, vec3 axis)
     double l = sqrt(quat_dot(t, t));
     return l > 1e-9 ? quat_scale(t, 1.0 / l) : quat_identity();
 }
+/* The signed angle of q's twist about a unit axis, in (-pi, pi]. */
+static inline double quat_twist_angle(quat q, vec3 axis)
+{
+    quat t = quat_twist(q, axis);
+    if (t.w < 0) t = quat_neg(t);
+    return 2 * atan2(t.x * axis.x + t.y * axis.y + t.z * axis.z, t.w);
+}
 
 /* ------------------------------------------------------------------ mat3 */
 static inline mat3 quat_to_mat3(quat q)

@@ -677,6 +677,22 @@ static int mapped_below(const skeleton *s, const retarget_plan *p, int j)
     return 0;
 }
 
+/* A limb end's roll about the bone it hangs from (its offset, in its
+ * parent's frame), relative to the reference, in its local rotation rot. */
+static vec3 end_axis(const skeleton *dst, int h) { return vec3_norm(dst->joints[h].offset); }
+
+static quat end_roll(const skeleton *dst, const retarget_plan *p, int h, quat rot)
+{
+    return quat_twist(quat_mul(rot, quat_conj(p->ref_local[h])), end_axis(dst, h));
+}
+
+/* Turns limb end h with the bone it hangs from by angle (its alignment). */
+static void turn_end(const skeleton *dst, retarget_plan *p, int h, double angle)
+{
+    vec3 along = quat_rotate(quat_conj(p->ref_local[h]), end_axis(dst, h));
+    p->align[h] = quat_normalize(quat_mul(p->align[h], quat_from_axis_angle(along, angle)));
+}
+
 /* Rolls every hinge limb of the target so that its hinge axis is the source's
  * (see above) and records the limb ends that pass their roll up. */
 static void align_limb_rolls(const skeleton *src, const motion *m, const skeleton *dst, const motion *dst_ref,
@@ -714,10 +730,7 @@ static void align_limb_rolls(const skeleton *src, const motion *m, const skeleto
          * a limb end hanging from it (a hand) turns with it */
         p->align[above] = quat_normalize(quat_mul(p->align[above], quat_from_axis_angle(b, roll)));
         p->align[t] = quat_normalize(quat_mul(p->align[t], quat_from_axis_angle(bt, roll)));
-        if (end >= 0 && p->roll_to[end] == t) {
-            vec3 along = quat_rotate(quat_conj(p->ref_local[end]), bt);
-            p->align[end] = quat_normalize(quat_mul(p->align[end], quat_from_axis_angle(along, roll)));
-        }
+        if (end >= 0 && p->roll_to[end] == t) turn_end(dst, p, end, roll);
     }
 }
 
@@ -746,10 +759,16 @@ static void retarget_frame(const skeleton *src, const motion *m, int f, const sk
         }
         pos[t] = vec3_add(pp, quat_rotate(gp, trans[t]));
     }
-    for (int h = 0; h < dst->njoints; h++) { /* limb ends pass their roll up (no joint moves) */
+}
+
+/* Limb ends pass their roll up into the hinge's bone (no joint moves); prev:
+ * the frame before's local rotations (hemispheres). */
+static void pass_rolls(const skeleton *dst, const retarget_plan *p, const quat *prev, quat *rot)
+{
+    for (int h = 0; h < dst->njoints; h++) {
         int t = p->roll_to[h];
         if (t < 0) continue;
-        quat roll = quat_twist(quat_mul(rot[h], quat_conj(p->ref_local[h])), vec3_norm(dst->joints[h].offset));
+        quat roll = end_roll(dst, p, h, rot[h]);
         rot[t] = quat_hemisphere(quat_normalize(quat_mul(rot[t], roll)), prev[t]);
         rot[h] = quat_hemisphere(quat_normalize(quat_mul(quat_conj(roll), rot[h])), prev[h]);
     }
@@ -761,23 +780,12 @@ static void retarget_frame(const skeleton *src, const motion *m, int f, const sk
 static int cancel_start_roll(const skeleton *src, const motion *m, const skeleton *dst, retarget_plan *p)
 {
     if (m->nframes < 1) return 0;
-    int roll_to[SKEL_MAX_JOINTS], any = 0;
-    memcpy(roll_to, p->roll_to, sizeof roll_to);
-    for (int j = 0; j < dst->njoints; j++) any |= roll_to[j] >= 0, p->roll_to[j] = -1;
-    if (!any) return 0;
     motion first;
     if (motion_init(&first, 1, dst->njoints, m->fps)) return -1;
     retarget_frame(src, m, 0, dst, p, &first);
-    memcpy(p->roll_to, roll_to, sizeof roll_to);
-    for (int h = 0; h < dst->njoints; h++) {
-        if (roll_to[h] < 0) continue;
-        vec3 b = vec3_norm(dst->joints[h].offset);
-        quat t = quat_twist(quat_mul(motion_rot(&first, 0)[h], quat_conj(p->ref_local[h])), b);
-        if (t.w < 0) t = quat_neg(t);
-        double roll = 2 * atan2(vec3_dot(vec3_make(t.x, t.y, t.z), b), t.w);
-        vec3 along = quat_rotate(quat_conj(p->ref_local[h]), b);
-        p->align[h] = quat_normalize(quat_mul(p->align[h], quat_from_axis_angle(along, -roll)));
-    }
+    for (int h = 0; h < dst->njoints; h++)
+        if (p->roll_to[h] >= 0)
+            turn_end(dst, p, h, -quat_twist_angle(end_roll(dst, p, h, motion_rot(&first, 0)[h]), end_axis(dst, h)));
     motion_free(&first);
     return 0;
 }
@@ -826,7 +834,10 @@ int retarget_motion_ref(const skeleton *src_skel, const motion *src, const skele
         rc = diag_error(d, name, 0, 0, "out of memory for %d frames", src->nframes);
     }
     if (rc == 0) {
-        for (int f = 0; f < src->nframes; f++) retarget_frame(src_skel, src, f, dst_skel, p, out);
+        for (int f = 0; f < src->nframes; f++) {
+            retarget_frame(src_skel, src, f, dst_skel, p, out);
+            pass_rolls(dst_skel, p, f > 0 ? motion_rot(out, f - 1) : p->ref_local, motion_rot(out, f));
+        }
         put_on_floor(dst_skel, p, out);
     }
     free(p);

@@ -37,9 +37,6 @@ static const ik_limit limit_table[] = {
     {"Toes_L",      -10,  10,   -30,  60,    -10,  10,    1.0, 0},
     {"Toes_R",      -10,  10,   -30,  60,    -10,  10,    1.0, 0},
 };
-/* Joints swinging further than this from the reference are parameterised by one rotation vector. */
-#define IK_SWING_TWIST_MAX_DEG 150.0
-
 static const ik_limit limit_default = {"*", -30, 30, -45, 45, -45, 45, 2.0, 0};
 
 const ik_limit *ik_limit_for(const char *joint_name)
@@ -50,6 +47,9 @@ const ik_limit *ik_limit_for(const char *joint_name)
 }
 
 /* ------------------------------------------------------------------ rig */
+
+/* Joints swinging further than this from the reference are parameterised by one rotation vector. */
+#define IK_SWING_TWIST_MAX_DEG 150.0
 
 static const vec3 up_axis = {0, 1, 0};
 
@@ -162,10 +162,8 @@ vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
         vec3 v = vec3_scale(quat_log(d), 2.0);
         return vec3_make(vec3_dot(v, jt->axis[0]), vec3_dot(v, jt->axis[1]), vec3_dot(v, jt->axis[2]));
     }
-    quat twist = quat_twist(d, jt->axis[0]);
-    if (twist.w < 0) twist = quat_neg(twist);
-    double turn = 2 * atan2(twist.x * jt->axis[0].x + twist.y * jt->axis[0].y + twist.z * jt->axis[0].z, twist.w);
-    vec3 swing = vec3_scale(quat_log(quat_mul(d, quat_conj(twist))), 2.0);
+    double turn = quat_twist_angle(d, jt->axis[0]);
+    vec3 swing = vec3_scale(quat_log(quat_mul(d, quat_from_axis_angle(jt->axis[0], -turn))), 2.0);
     return vec3_make(turn, vec3_dot(swing, jt->axis[1]), vec3_dot(swing, jt->axis[2]));
 }
 
@@ -529,9 +527,9 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
      * iterations after that creep along the directions only the weak regulariser sees) */
     so.function_tolerance = 1e-6;
     so.parameter_tolerance = 1e-4;
-    /* damped first steps (Ceres' default radius is 1e4): a target out of reach leaves the joints on their bounds, and an undamped
-     * Gauss-Newton step from there can land on the opposite bounds (the neck flipping from frame to
-     * frame) where the next frame's start stays */
+    /* damped first steps (Ceres' default radius is 1e4): a target out of reach leaves the joints on
+     * their bounds, and an undamped Gauss-Newton step from there can land on the opposite bounds (the
+     * neck flipping from frame to frame) where the next frame's start stays */
     so.initial_trust_region_radius = 1000;
     ik_report rep = {0};
     double worst = HUGE_VAL, kept[3 * IK_MAX_CHAIN];

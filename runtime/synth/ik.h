@@ -18,8 +18,9 @@
  * Joint limits are boxes on (c0, c1, c2) — ranges of twist, flexion and side
  * swing from the relaxed standing pose.  Swing and twist stay apart where a
  * rotation vector's components would not: a forearm turned and bent reads as
- * a turn and a bend, not partly as a sideways swing.  The ranges are meaningful whatever the
- * skeleton's rest pose (Bandai-Namco's is Maya-style, bones along local X).
+ * a turn and a bend, not partly as a sideways swing.  The ranges are
+ * meaningful whatever the skeleton's rest pose (Bandai-Namco's is Maya-style,
+ * bones along local X).
  * Hinge joints (elbow, knee) give their flexion range as the absolute bend
  * between the parent and the child bone (0 = straight; positive towards the
  * front, so elbows 0..150 and knees -150..0); their flex axis is the hinge of

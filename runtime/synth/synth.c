@@ -897,7 +897,6 @@ static int problem_guess(prim_problem *pp, double *x, double *cost)
     return 0;
 }
 
-/* Levenberg–Marquardt from the guess in x (bounded); x and *cost receive the optimum. */
 /* The naturalness floor: no optimised step is less likely under its GMM than
  * the 5th percentile of the primitive's training latents (model_stats; the
  * issue's goal).  Where the constraints pull a step below it, the step is
@@ -978,6 +977,8 @@ static int res_stacked(void *user, const double *const *params, double *r, doubl
     return 0;
 }
 
+/* Levenberg–Marquardt from the guess in x (bounded), then onto the
+ * naturalness floor; x and *cost receive the optimum. */
 static int problem_refine(prim_problem *pp, double *x, double *cost)
 {
     synth_ctx *c = pp->c;
@@ -1067,8 +1068,9 @@ static int seam_from_plan(synth_ctx *c, const prim_problem *pp, const double *x,
 
 /* Decodes a primitive, places it at the current state and appends it; the
  * join frame is shared with the output's last frame and the pose and velocity
- * mismatch there decays over SYNTH_SEAM_BLEND_FRAMES or more (synth.h).  *first receives the
- * output frame of the primitive's frame 0; labels[i] its label frames (output). */
+ * mismatch there decays over SYNTH_SEAM_BLEND_FRAMES or more (synth.h).
+ * *first receives the output frame of the primitive's frame 0; labels[i] its
+ * label frames (output). */
 /* The shoulder whose arm a symmetric variant of prim replaces: the one of the
  * hand its action does not name ("pickRight": the left shoulder). */
 static int symmetric_side_root(const synth_ctx *c, int prim)
