@@ -256,7 +256,28 @@ static void test_transfer_hands_meet(void **state)
     result_free(&r);
 }
 
-/* Look at: the gaze (the head's forward at the start, carried by its rotation) points at the target. */
+/* How far the gaze at the end of an action is off a target: the gaze is the direction the worker looks at
+ * the start (+Z), carried by the head's rotation. */
+static double gaze_off_deg(const result *r, const sidecar_action *a, vec3 target)
+{
+    int head = skel_find(&r->skel, "Head");
+    vec3 g0[SKEL_MAX_JOINTS], g1[SKEL_MAX_JOINTS];
+    quat q0[SKEL_MAX_JOINTS], q1[SKEL_MAX_JOINTS];
+    fk_frame(&r->skel, &r->mo, 0, g0, q0);
+    fk_frame(&r->skel, &r->mo, a->last, g1, q1);
+    vec3 axis = quat_rotate(quat_conj(q0[head]), vec3_make(0, 0, 1));
+    vec3 gaze = quat_rotate(q1[head], axis), to = vec3_norm(vec3_sub(target, g1[head]));
+    return acos(fmin(1.0, vec3_dot(vec3_norm(gaze), to))) / GEOM_DEG;
+}
+
+/* The facing of the hips (from the left to the right thigh) at a frame, in degrees about +Y. */
+static double facing_deg(const result *r, int frame)
+{
+    vec3 l = joint_at(r, frame, "UpperLeg_L"), rt = joint_at(r, frame, "UpperLeg_R");
+    return atan2(-(l.z - rt.z), l.x - rt.x) / GEOM_DEG;
+}
+
+/* Look at: the gaze points at the target; a point within reach of the neck is looked at without turning. */
 static void test_look_at_turns_the_head(void **state)
 {
     (void)state;
@@ -264,17 +285,30 @@ static void test_look_at_turns_the_head(void **state)
     result r;
     synth_json(json, &r);
     const sidecar_action *a = &r.sc.actions[0];
-    int head = skel_find(&r.skel, "Head");
-    vec3 g0[SKEL_MAX_JOINTS], g1[SKEL_MAX_JOINTS];
-    quat q0[SKEL_MAX_JOINTS], q1[SKEL_MAX_JOINTS];
-    fk_frame(&r.skel, &r.mo, a->first, g0, q0);
-    fk_frame(&r.skel, &r.mo, a->last, g1, q1);
-    /* at the start the worker looks ahead (+Z): that direction in the head's frame is its gaze */
-    vec3 axis = quat_rotate(quat_conj(q0[head]), vec3_make(0, 0, 1));
-    vec3 gaze = quat_rotate(q1[head], axis), to = vec3_norm(vec3_sub(vec3_make(80, 120, 120), g1[head]));
-    double off = acos(fmin(1.0, vec3_dot(vec3_norm(gaze), to))) / GEOM_DEG;
-    printf("look_at: gaze %.1f deg off the target at the end of the action\n", off);
+    double off = gaze_off_deg(&r, a, vec3_make(80, 120, 120));
+    double turned = remainder(facing_deg(&r, a->last) - facing_deg(&r, 0), 360);
+    printf("look_at: gaze %.1f deg off the target at the end of the action; body turned %.1f deg\n", off, turned);
     assert_true(off < 8.0);
+    assert_true(fabs(turned) < 10.0);
+    assert_null(strstr(a->composition, "steps on the spot"));
+    result_free(&r);
+}
+
+/* Look at a point behind the shoulder: the worker first steps round towards it, the neck takes the rest. */
+static void test_look_behind_turns_the_body(void **state)
+{
+    (void)state;
+    const char *json = HEADER "{\"action\": \"look_at\", \"params\": {\"look_at\": [150, 150, -40]}}]}";
+    result r;
+    synth_json(json, &r);
+    const sidecar_action *a = &r.sc.actions[0];
+    double off = gaze_off_deg(&r, a, vec3_make(150, 150, -40));
+    double turned = remainder(facing_deg(&r, a->last) - facing_deg(&r, 0), 360);
+    /* the target is atan2(150, -40) = 105 deg to the side; the body turns until 20 deg are left to the neck */
+    printf("look behind: body turned %.1f deg (85 planned), gaze %.1f deg off the target\n", turned, off);
+    assert_true(fabs(fabs(turned) - 85.0) < 10.0);
+    assert_true(off < 8.0);
+    assert_non_null(strstr(a->composition, "steps on the spot"));
     result_free(&r);
 }
 
@@ -286,13 +320,9 @@ static void test_turn_in_place(void **state)
                               "{\"action\": \"turn\", \"params\": {\"angle_deg\": -45}}]}";
     result r;
     synth_json(json, &r);
-    vec3 l0 = joint_at(&r, 0, "UpperLeg_L"), r0 = joint_at(&r, 0, "UpperLeg_R");
     int mid = r.sc.actions[0].last, end = r.sc.actions[1].last;
-    double face0 = atan2(-(l0.z - r0.z), l0.x - r0.x);
-    vec3 l1 = joint_at(&r, mid, "UpperLeg_L"), r1 = joint_at(&r, mid, "UpperLeg_R");
-    vec3 l2 = joint_at(&r, end, "UpperLeg_L"), r2 = joint_at(&r, end, "UpperLeg_R");
-    double turn1 = remainder(atan2(-(l1.z - r1.z), l1.x - r1.x) - face0, 2 * GEOM_PI) / GEOM_DEG;
-    double turn2 = remainder(atan2(-(l2.z - r2.z), l2.x - r2.x) - face0, 2 * GEOM_PI) / GEOM_DEG;
+    double turn1 = remainder(facing_deg(&r, mid) - facing_deg(&r, 0), 360);
+    double turn2 = remainder(facing_deg(&r, end) - facing_deg(&r, 0), 360);
     vec3 h0 = joint_at(&r, 0, "Hips"), h2 = joint_at(&r, end, "Hips");
     printf("turn: %.1f deg then %.1f deg in all (90, 45); hips moved %.2f cm\n", turn1, turn2,
            hypot(h2.x - h0.x, h2.z - h0.z));
@@ -357,6 +387,7 @@ int main(void)
         cmocka_unit_test(test_screw_each_hand_and_height),
         cmocka_unit_test(test_transfer_hands_meet),
         cmocka_unit_test(test_look_at_turns_the_head),
+        cmocka_unit_test(test_look_behind_turns_the_body),
         cmocka_unit_test(test_turn_in_place),
         cmocka_unit_test(test_carry_both_hands_keeps_the_object),
         cmocka_unit_test(test_short_walk_steps_on_the_spot),

@@ -127,6 +127,11 @@ static void test_twist_about_axis(void **state)
     assert_true(quat_angle_between(t, twist) < 1e-12);
     assert_true(quat_angle_between(quat_twist(quat_neg(q), axis), twist) < 1e-12);
     assert_true(quat_angle_between(quat_twist(swing, axis), quat_identity()) < 1e-12);
+    /* the signed twist angle, whichever sign the quaternion has and whichever way it turns */
+    assert_true(fabs(quat_twist_angle(q, axis) - 0.9) < 1e-12);
+    assert_true(fabs(quat_twist_angle(quat_neg(q), axis) - 0.9) < 1e-12);
+    assert_true(fabs(quat_twist_angle(quat_mul(swing, quat_from_axis_angle(axis, -2.5)), axis) + 2.5) < 1e-12);
+    assert_true(fabs(quat_twist_angle(q, vec3_scale(axis, -1)) + 0.9) < 1e-12);
     /* half a turn about an axis across the given one: no twist is defined */
     quat flip = quat_from_axis_angle(vec3_cross(axis, vec3_make(0, 1, 0)), GEOM_PI);
     assert_true(quat_angle_between(quat_twist(flip, axis), quat_identity()) < 1e-9);

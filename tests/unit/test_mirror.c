@@ -14,31 +14,49 @@
 static const char *const arm_pairs[][2] = {
     {"Shoulder_R", "Shoulder_L"}, {"UpperArm_R", "UpperArm_L"}, {"LowerArm_R", "LowerArm_L"}, {"Hand_R", "Hand_L"}};
 
+/* The rig and its mirror map, loaded once for all tests. */
+typedef struct {
+    test_rig rig;
+    mirror_map mm;
+} mirror_fixture;
+
+static int setup(void **state)
+{
+    static mirror_fixture mf;
+    test_rig_load(&mf.rig, STAND);
+    if (mirror_init(&mf.mm, &mf.rig.s, motion_rot(&mf.rig.m, 0), 0, &mf.rig.d) != 0) return -1;
+    *state = &mf;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    mirror_fixture *mf = *state;
+    mirror_free(&mf->mm);
+    test_rig_unload(&mf->rig);
+    return 0;
+}
+
 static void test_mirror_pose_matches_the_other_side(void **state)
 {
-    (void)state;
-    test_rig fx;
-    test_rig_load(&fx, STAND);
-    mirror_map mm;
-    assert_int_equal(mirror_init(&mm, &fx.s, motion_rot(&fx.m, 0), 0, &fx.d), 0);
+    const mirror_fixture *mf = *state;
+    const test_rig *fx = &mf->rig;
     quat once[SKEL_MAX_JOINTS], twice[SKEL_MAX_JOINTS];
     double worst = 0, back = 0;
-    for (int f = 0; f < fx.m.nframes; f += 5) {
-        const quat *rot = motion_rot(&fx.m, f);
-        mirror_pose(&mm, 0, rot, once);
-        mirror_pose(&mm, 0, once, twice);
-        for (int j = 0; j < fx.s.njoints; j++) back = fmax(back, quat_angle_between(twice[j], rot[j]));
+    for (int f = 0; f < fx->m.nframes; f += 5) {
+        const quat *rot = motion_rot(&fx->m, f);
+        mirror_pose(&mf->mm, 0, rot, once);
+        mirror_pose(&mf->mm, 0, once, twice);
+        for (int j = 0; j < fx->s.njoints; j++) back = fmax(back, quat_angle_between(twice[j], rot[j]));
         for (int p = 0; p < 4; p++) {
-            int r = test_rig_joint(&fx, arm_pairs[p][0]), l = test_rig_joint(&fx, arm_pairs[p][1]);
-            vec3 a = ik_joint_coords(&fx.rig, r, rot[r]), b = ik_joint_coords(&fx.rig, l, once[l]);
+            int r = test_rig_joint(fx, arm_pairs[p][0]), l = test_rig_joint(fx, arm_pairs[p][1]);
+            vec3 a = ik_joint_coords(&fx->rig, r, rot[r]), b = ik_joint_coords(&fx->rig, l, once[l]);
             worst = fmax(worst, vec3_dist(a, b) / GEOM_DEG);
         }
     }
     printf("mirrored right arm reads as the left within %.2f deg; twice mirrored within %.2g rad\n", worst, back);
     assert_true(worst < 10.0); /* the rig's reference stance is not exactly symmetric */
     assert_true(back < 1e-9);
-    mirror_free(&mm);
-    test_rig_unload(&fx);
 }
 
 /* The pose of frame f with the chest turned about an axis of its own. */
@@ -51,28 +69,25 @@ static void lean_chest(const test_rig *fx, int f, double angle, quat *rot)
 
 static void test_copied_side_hangs_from_the_chest(void **state)
 {
-    (void)state;
-    test_rig fx;
-    test_rig_load(&fx, STAND);
-    mirror_map mm;
-    assert_int_equal(mirror_init(&mm, &fx.s, motion_rot(&fx.m, 0), 0, &fx.d), 0);
-    int shoulder_l = test_rig_joint(&fx, "Shoulder_L");
+    const mirror_fixture *mf = *state;
+    const test_rig *fx = &mf->rig;
+    int shoulder_l = test_rig_joint(fx, "Shoulder_L");
     double worst = 0;
-    for (int f = 0; f < fx.m.nframes; f += 7) {
+    for (int f = 0; f < fx->m.nframes; f += 7) {
         quat upright[SKEL_MAX_JOINTS], leaning[SKEL_MAX_JOINTS];
-        lean_chest(&fx, f, 0, upright);
-        lean_chest(&fx, f, 0.6, leaning);
-        mirror_copy_side(&mm, shoulder_l, upright);
-        mirror_copy_side(&mm, shoulder_l, leaning);
+        lean_chest(fx, f, 0, upright);
+        lean_chest(fx, f, 0.6, leaning);
+        mirror_copy_side(&mf->mm, shoulder_l, upright);
+        mirror_copy_side(&mf->mm, shoulder_l, leaning);
         /* the copied side's local rotations do not depend on how the chest is turned */
         for (int p = 0; p < 4; p++) {
-            int l = test_rig_joint(&fx, arm_pairs[p][1]);
+            int l = test_rig_joint(fx, arm_pairs[p][1]);
             worst = fmax(worst, quat_angle_between(upright[l], leaning[l]));
         }
         /* and on the upright chest they mirror the other side's */
         for (int p = 0; p < 4; p++) {
-            int r = test_rig_joint(&fx, arm_pairs[p][0]), l = test_rig_joint(&fx, arm_pairs[p][1]);
-            vec3 a = ik_joint_coords(&fx.rig, r, upright[r]), b = ik_joint_coords(&fx.rig, l, upright[l]);
+            int r = test_rig_joint(fx, arm_pairs[p][0]), l = test_rig_joint(fx, arm_pairs[p][1]);
+            vec3 a = ik_joint_coords(&fx->rig, r, upright[r]), b = ik_joint_coords(&fx->rig, l, upright[l]);
             if (vec3_dist(a, b) / GEOM_DEG > 10.0)
                 fail_msg("frame %d: %s copied as %s differs by %.1f deg", f, arm_pairs[p][0], arm_pairs[p][1],
                          vec3_dist(a, b) / GEOM_DEG);
@@ -80,8 +95,6 @@ static void test_copied_side_hangs_from_the_chest(void **state)
     }
     printf("copied arm under a chest turned 0.6 rad: local rotations within %.2g rad\n", worst);
     assert_true(worst < 1e-9);
-    mirror_free(&mm);
-    test_rig_unload(&fx);
 }
 
 int main(void)
@@ -90,5 +103,5 @@ int main(void)
         cmocka_unit_test(test_mirror_pose_matches_the_other_side),
         cmocka_unit_test(test_copied_side_hangs_from_the_chest),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, setup, teardown);
 }

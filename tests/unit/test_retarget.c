@@ -710,26 +710,24 @@ static void test_retarget_errors(void **state)
     (void)state;
     synthetic s;
     synthetic_init(&s, 3);
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlthigh UpLeg_X\n",
-                          "t.map:2: error: 'UpLeg_X' is not a joint of the target skeleton");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlthig UpLeg_L\n",
-                          "t.map:2: error: 'lthig' is not a joint of the source skeleton");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "lthigh UpLeg_L\n",
-                          "t.map: error: the source root 'root' is not mapped (it carries the translation)");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlshin UpLeg_L\nlthigh Leg_L\n",
-                          "t.map:2: error: 'lshin UpLeg_L' does not follow the hierarchies: the nearest mapped joint "
-                          "above 'lshin' is 'lthigh', above 'UpLeg_L' it is 'Hips'");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nlshin Root\n",
-                          "t.map:2: error: 'lshin Root' does not follow the hierarchies: the nearest mapped joint "
-                          "above 'lshin' is 'root', above 'Root' it is '(none)'");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nhinge: Elbow\n",
-                          "t.map:2: error: hinge 'Elbow' is not a joint of the target skeleton");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nrarm Arm_R\nhinge: ForeArm_R\n",
-                          "t.map:3: error: hinge 'ForeArm_R' needs to be mapped, below a mapped joint whose bone "
-                          "ends at it alone");
-    expect_retarget_error(&s.tpose, &s.src, &s.maya, "root Hips\nspine Spine\nhinge: Spine\n",
-                          "t.map:3: error: hinge 'Spine' needs to be mapped, below a mapped joint whose bone "
-                          "ends at it alone");
+    static const char *const cases[][2] = {
+        {"root Hips\nlthigh UpLeg_X\n", "t.map:2: error: 'UpLeg_X' is not a joint of the target skeleton"},
+        {"root Hips\nlthig UpLeg_L\n", "t.map:2: error: 'lthig' is not a joint of the source skeleton"},
+        {"lthigh UpLeg_L\n", "t.map: error: the source root 'root' is not mapped (it carries the translation)"},
+        {"root Hips\nlshin UpLeg_L\nlthigh Leg_L\n",
+         "t.map:2: error: 'lshin UpLeg_L' does not follow the hierarchies: the nearest mapped joint above 'lshin' is "
+         "'lthigh', above 'UpLeg_L' it is 'Hips'"},
+        {"root Hips\nlshin Root\n",
+         "t.map:2: error: 'lshin Root' does not follow the hierarchies: the nearest mapped joint above 'lshin' is "
+         "'root', above 'Root' it is '(none)'"},
+        {"root Hips\nhinge: Elbow\n", "t.map:2: error: hinge 'Elbow' is not a joint of the target skeleton"},
+        {"root Hips\nrarm Arm_R\nhinge: ForeArm_R\n",
+         "t.map:3: error: hinge 'ForeArm_R' needs to be mapped, below a mapped joint whose bone ends at it alone"},
+        {"root Hips\nspine Spine\nhinge: Spine\n",
+         "t.map:3: error: hinge 'Spine' needs to be mapped, below a mapped joint whose bone ends at it alone"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+        expect_retarget_error(&s.tpose, &s.src, &s.maya, cases[i][0], cases[i][1]);
     motion short_ref;
     assert_int_equal(motion_init(&short_ref, 1, M_COUNT - 1, 30), 0);
     diag_sink d0;

@@ -54,7 +54,7 @@ static long run_captured(void (*fn)(void *), void *arg)
 }
 
 typedef struct {
-    int analytic;
+    int analytic, small; /* small: solver_solve_small (always analytic) */
     double xy[2];
     int calls, rc;
     solver_result result;
@@ -66,27 +66,35 @@ static void solve_bounded_rosenbrock(void *arg)
     bounded_run *run = arg;
     diag_sink d;
     diag_sink_init(&d);
-    solver_problem *p = solver_problem_new(&d);
     run->xy[0] = -1.2; /* the classic start */
     run->xy[1] = 1.0;
+    solver_options o;
+    solver_options_default(&o);
+    o.max_iterations = 200;
+    if (run->small) {
+        const double lo[2] = {-HUGE_VAL, -HUGE_VAL}, hi[2] = {0.5, HUGE_VAL};
+        o.function_tolerance = 1e-14;
+        run->rc = solver_solve_small(run->xy, 2, lo, hi, 2, rosenbrock, &run->calls, &o, &run->result, &d);
+        run->errors = d.errors;
+        diag_sink_free(&d);
+        return;
+    }
+    solver_problem *p = solver_problem_new(&d);
     int b = solver_add_block(p, run->xy, 2);
     solver_set_bound(p, b, 0, -HUGE_VAL, 0.5); /* x <= 0.5: the optimum moves to (0.5, 0.25) */
     int blocks[1] = {b};
     solver_residual res = {.nresiduals = 2, .nblocks = 1, .blocks = blocks, .fn = rosenbrock,
                            .user = &run->calls, .analytic_jacobian = run->analytic};
     solver_add_residual(p, &res);
-    solver_options o;
-    solver_options_default(&o);
-    o.max_iterations = 200;
     run->rc = solver_solve(p, &o, &run->result);
     run->errors = d.errors;
     solver_problem_free(p);
     diag_sink_free(&d);
 }
 
-static void check_bounded(int analytic)
+static void check_bounded(int analytic, int small)
 {
-    bounded_run run = {.analytic = analytic};
+    bounded_run run = {.analytic = analytic, .small = small};
     long printed = run_captured(solve_bounded_rosenbrock, &run);
     assert_int_equal(printed, 0);
     assert_int_equal(run.rc, 0);
@@ -104,13 +112,13 @@ static void check_bounded(int analytic)
 static void test_bounded_rosenbrock_analytic(void **state)
 {
     (void)state;
-    check_bounded(1);
+    check_bounded(1, 0);
 }
 
 static void test_bounded_rosenbrock_numeric(void **state)
 {
     (void)state;
-    check_bounded(0);
+    check_bounded(0, 0);
 }
 
 /* Unbounded, the same problem reaches (1, 1); two parameter blocks of size 1
@@ -259,59 +267,47 @@ static void test_failing_callback_rejects_steps(void **state)
     assert_int_equal(run.eval_rc, -1);
 }
 
-/* The small-problem path (TinySolver): the same bounded Rosenbrock, a bound
- * that becomes inactive again (the start presses on it, the optimum is
- * inside), silence, and bad arguments. */
-typedef struct {
-    double xy[2], lo[2], hi[2];
-    int calls, rc;
-    solver_result result;
-} small_run;
-
-static void solve_small_rosenbrock(void *arg)
+/* The small-problem path (TinySolver): the same bounded Rosenbrock, then a
+ * bound that holds the optimum, one the start presses on but the optimum lies
+ * inside of, and bad arguments. */
+static void small_solve(double x, double y, const double *lo, const double *hi, double *xy)
 {
-    small_run *run = arg;
     diag_sink d;
     diag_sink_init(&d);
     solver_options o;
     solver_options_default(&o);
     o.max_iterations = 200;
     o.function_tolerance = 1e-14;
-    run->rc = solver_solve_small(run->xy, 2, run->lo, run->hi, 2, rosenbrock, &run->calls, &o, &run->result, &d);
+    solver_result r;
+    int calls = 0;
+    xy[0] = x;
+    xy[1] = y;
+    assert_int_equal(solver_solve_small(xy, 2, lo, hi, 2, rosenbrock, &calls, &o, &r, &d), 0);
+    assert_int_equal(d.errors, 0);
     diag_sink_free(&d);
 }
 
 static void test_small_problem(void **state)
 {
     (void)state;
-    small_run run = {.xy = {-1.2, 1.0}, .lo = {-HUGE_VAL, -HUGE_VAL}, .hi = {0.5, HUGE_VAL}};
-    assert_int_equal(run_captured(solve_small_rosenbrock, &run), 0);
-    assert_int_equal(run.rc, 0);
-    assert_int_equal(run.result.termination, SOLVER_CONVERGED);
-    if (fabs(run.xy[0] - 0.5) > 1e-6 || fabs(run.xy[1] - 0.25) > 1e-5)
-        fail_msg("bounded optimum (0.5, 0.25), got (%g, %g)", run.xy[0], run.xy[1]);
-    assert_true(fabs(run.result.final_cost - 0.125) < 1e-8);
-    assert_true(fabs(run.result.initial_cost - 12.1) < 1e-9);
-    /* y <= 0.9 holds the start (y = 1 is clamped onto it); the optimum (1, 1) is beyond: y stays on it,
-     * x goes to the best it can, sqrt(0.9) */
-    small_run held = {.xy = {-1.2, 1.0}, .lo = {-HUGE_VAL, -HUGE_VAL}, .hi = {HUGE_VAL, 0.9}};
-    solve_small_rosenbrock(&held);
-    assert_int_equal(held.rc, 0);
-    if (fabs(held.xy[1] - 0.9) > 1e-12 || fabs(held.xy[0] - 0.9487) > 2e-3)
-        fail_msg("y on its bound 0.9 and x near 0.9487, got (%g, %g)", held.xy[0], held.xy[1]);
-    /* x >= 0.3 with the start pressed against it from the left: the unconstrained optimum is inside */
-    small_run inside = {.xy = {-1.2, 1.0}, .lo = {0.3, -HUGE_VAL}, .hi = {HUGE_VAL, HUGE_VAL}};
-    solve_small_rosenbrock(&inside);
-    assert_int_equal(inside.rc, 0);
-    if (fabs(inside.xy[0] - 1) > 1e-5 || fabs(inside.xy[1] - 1) > 1e-5)
-        fail_msg("optimum (1, 1) inside the box, got (%g, %g)", inside.xy[0], inside.xy[1]);
+    check_bounded(1, 1);
+    double xy[2];
+    /* y <= 0.9 holds the start (y = 1 is clamped onto it) and the optimum (1, 1) is beyond: y stays on it,
+     * x goes to the best it can, about sqrt(0.9) */
+    small_solve(-1.2, 1.0, (const double[]){-HUGE_VAL, -HUGE_VAL}, (const double[]){HUGE_VAL, 0.9}, xy);
+    if (fabs(xy[1] - 0.9) > 1e-12 || fabs(xy[0] - 0.9487) > 2e-3)
+        fail_msg("y on its bound 0.9 and x near 0.9487, got (%g, %g)", xy[0], xy[1]);
+    /* x >= 0.3 with the start pressed against it from the left: the optimum is inside */
+    small_solve(-1.2, 1.0, (const double[]){0.3, -HUGE_VAL}, (const double[]){HUGE_VAL, HUGE_VAL}, xy);
+    if (fabs(xy[0] - 1) > 1e-5 || fabs(xy[1] - 1) > 1e-5)
+        fail_msg("optimum (1, 1) inside the box, got (%g, %g)", xy[0], xy[1]);
     /* bad arguments and a failing callback are errors with a message */
     diag_sink d;
     diag_sink_init(&d);
     solver_options o;
     solver_options_default(&o);
     solver_result r;
-    double xy[2] = {0, 0}, lo[2] = {1, 0}, hi[2] = {0, 1};
+    double lo[2] = {1, 0}, hi[2] = {0, 1};
     int calls = 0;
     assert_int_equal(solver_solve_small(xy, 0, NULL, NULL, 2, rosenbrock, &calls, &o, &r, &d), -1);
     assert_int_equal(solver_solve_small(xy, 2, lo, hi, 2, rosenbrock, &calls, &o, &r, &d), -1);

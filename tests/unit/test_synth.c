@@ -166,18 +166,26 @@ static vec3 envelope_target(vec3 stand)
     return vec3_make(stand.x + mid.x, mid.y, stand.z + mid.z);
 }
 
+/* A plan whose first action picks with the right hand at `at` (the keyframe's
+ * action continues with `rest`, then come the actions `more`). */
+static void pick_json(char *buf, size_t size, vec3 at, const char *rest, const char *more)
+{
+    int n = snprintf(buf, size,
+                     "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
+                     " \"actions\": [{\"action\": \"pick\", \"hand\": \"right\",\n"
+                     "   \"constraints\": [{\"type\": \"keyframe\", \"joint\": \"RightHand\", \"label\": \"contact\",\n"
+                     "     \"position\": [%.3f, %.3f, %.3f]}]%s}%s]}\n",
+                     at.x, at.y, at.z, rest, more);
+    assert_true(n > 0 && (size_t)n < size);
+}
+
 static void test_pick_reaches_hand_target(void **state)
 {
     (void)state;
     vec3 t = envelope_target(vec3_make(0, 0, 0));
     char json[1024];
-    snprintf(json, sizeof json,
-             "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
-             " \"actions\": [{\"action\": \"pick\", \"hand\": \"right\",\n"
-             "   \"constraints\": [{\"type\": \"keyframe\", \"joint\": \"RightHand\", \"label\": \"contact\",\n"
-             "     \"position\": [%.3f, %.3f, %.3f]}],\n"
-             "   \"events\": [{\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"7\"}]}]}\n",
-             t.x + 4, t.y - 3, t.z + 5);
+    pick_json(json, sizeof json, vec3_make(t.x + 4, t.y - 3, t.z + 5),
+              ",\n   \"events\": [{\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"7\"}]", "");
     ir_plan p;
     parse_plan(json, &p);
     motion mo;
@@ -236,14 +244,9 @@ static void test_steps_stay_natural(void **state)
     (void)state;
     vec3 t = envelope_target(vec3_make(0, 0, 0));
     char json[2048];
-    snprintf(json, sizeof json,
-             "{\"format\": \"motionc-ir\", \"version\": 1, \"units\": \"cm\", \"up\": \"y\",\n"
-             " \"actions\": [{\"action\": \"pick\", \"hand\": \"right\",\n"
-             "   \"constraints\": [{\"type\": \"keyframe\", \"joint\": \"RightHand\", \"label\": \"contact\",\n"
-             "     \"position\": [%.3f, %.3f, %.3f]}]},\n"
-             "  {\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
-             "     \"points\": [[0, null, 0], [60, null, 90], [0, null, 180], [60, null, 270]]}]}]}\n",
-             t.x - 15, t.y - 20, t.z + 10);
+    pick_json(json, sizeof json, vec3_make(t.x - 15, t.y - 20, t.z + 10), "",
+              ",\n  {\"action\": \"walk\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\",\n"
+              "     \"points\": [[0, null, 0], [60, null, 90], [0, null, 180], [60, null, 270]]}]}");
     ir_plan p;
     parse_plan(json, &p);
     motion mo;
