@@ -431,8 +431,9 @@ static void plan_hand(const hand_keys *hk, vec3 fallback, hand_plan *hp)
 
 /* The hand's track of a task: approach, the targets at start_contact (S),
  * contact (C) and end_contact (E), and back to the captured motion.  The
- * way in spans the reach from its first frame (or, for an object the hands
- * keep between them, goes straight on from the carried pose), the way out
+ * way in spans the reach from its first frame (or, where the track still
+ * leads the hand then, as for an object carried, goes straight on from
+ * there), the way out
  * blend_out frames of the retrieve: the farther the IK takes the hand from
  * the captured reach, the more time it gets to get there. */
 static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_first, int S, int C, int E,
@@ -449,12 +450,15 @@ static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_fir
     }
     track_seg *prev = track_last(t);
     if (prev && seg.first <= prev->last) seg.first = prev->last + 1;
-    seg.blend_in = seg.first - reach_first;
-    if (from_held && prev) seg.blend_in = seg.first - prev->last;
+    /* a hand the track still leads when the reach starts (an object held, a
+     * hold just ended) goes on from there, not from where the captured reach
+     * has it */
+    int go_on = prev && (from_held || (prev->kind == TRACK_BODY && prev->last + 1 >= reach_first));
+    seg.blend_in = go_on ? seg.first - prev->last : seg.first - reach_first;
     if (seg.blend_in < 1) seg.blend_in = 1;
     seg.has_direction = hp->has_dir;
     seg.direction = hp->dir;
-    if (!from_held && seg.first - reach_first > 2) {
+    if (!go_on && seg.first - reach_first > 2) {
         /* the way in: a minimum-jerk straight line from where the hand is when the reach starts (a
          * captured reach made for another height would take the hand there by a detour, down to the
          * floor and back up for a table) */
@@ -1049,8 +1053,9 @@ static void apply_twists(synth_ctx *c)
             double u = (double)(f - tw->first) / n * tw->turns;
             double stroke = 0.5 * (1 - cos(2 * GEOM_PI * u)) * tw->amplitude;
             quat *q = &out_rot(c, f)[tw->joint];
-            double c0 = ik_joint_coords(&c->rig, tw->joint, *q).x;
-            stroke = fmin(ij->hi[0] - c0, fmax(ij->lo[0] - c0, stroke));
+            /* the rig's twist axis is the bone signed by side: the stroke in its coordinate */
+            double c0 = ik_joint_coords(&c->rig, tw->joint, *q).x, sign = vec3_dot(bone, ij->axis[0]) < 0 ? -1 : 1;
+            stroke = sign * fmin(ij->hi[0] - c0, fmax(ij->lo[0] - c0, sign * stroke));
             *q = quat_normalize(quat_mul(*q, quat_from_axis_angle(bone, stroke)));
         }
     }

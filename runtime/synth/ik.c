@@ -4,19 +4,23 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "runtime/core/body.h"
+
 /* Ranges in degrees from the relaxed standing pose (arms hanging, looking
  * ahead), after the usual clinical ranges of motion, narrowed where a joint of
  * the Bandai-Namco skeleton shares the movement with a neighbour: the collar
  * bone (Shoulder) takes little of an arm raise, the forearm twist lives in
  * LowerArm so the wrist (Hand) twists little, and spine joints are stiff
- * helpers.  Hinges (elbow, knee) get +-12 degrees of sideways play: the
+ * helpers (the lumbar Spine bends 50 degrees, the Chest 30 more: a bend to the
+ * floor in HDM05 reaches 90 over both).  The hip extends 30 degrees: captured
+ * Bandai-Namco walks reach 26.  Hinges (elbow, knee) get +-12 degrees of sideways play: the
  * captured Bandai-Namco walks reach 8.6 degrees against the hinge axis that a
  * standing reference pose defines.  Stiffness is the regulariser weight in cm per radian: how many
  * centimetres of target error one radian of that joint's change is worth. */
 static const ik_limit limit_table[] = {
     /* name          twist        flex          side         stiff hinge */
     {"Hips",        -30,  30,   -30,  30,    -20,  20,    8.0, 0},
-    {"Spine",       -20,  20,   -15,  40,    -20,  20,    6.0, 0},
+    {"Spine",       -20,  20,   -15,  50,    -20,  20,    6.0, 0},
     {"Chest",       -20,  20,   -15,  30,    -15,  15,    6.0, 0},
     {"Neck",        -45,  45,   -40,  40,    -30,  30,    2.0, 0},
     {"Head",        -35,  35,   -35,  35,    -20,  20,    1.0, 0},
@@ -28,8 +32,8 @@ static const ik_limit limit_table[] = {
     {"LowerArm_R",  -80,  80,     0, 150,    -12,  12,    0.5, 1},
     {"Hand_L",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
     {"Hand_R",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
-    {"UpperLeg_L",  -40,  40,   -20, 120,    -20,  45,    1.0, 0},
-    {"UpperLeg_R",  -40,  40,   -20, 120,    -20,  45,    1.0, 0},
+    {"UpperLeg_L",  -40,  40,   -30, 120,    -20,  45,    1.0, 0},
+    {"UpperLeg_R",  -40,  40,   -30, 120,    -20,  45,    1.0, 0},
     {"LowerLeg_L",  -20,  20,  -150,   0,    -12,  12,    1.0, 1},
     {"LowerLeg_R",  -20,  20,  -150,   0,    -12,  12,    1.0, 1},
     {"Foot_L",      -20,  20,   -45,  30,    -25,  25,    1.0, 0},
@@ -141,8 +145,43 @@ int ik_rig_init(ik_rig *rig, const skeleton *s, const vec3 *ref_trans, const qua
         jt->hi[2] = lim->side_hi * GEOM_DEG;
         jt->stiffness = lim->stiffness;
         jt->swing_twist = fmax(fmax(-lim->flex_lo, lim->flex_hi), fmax(-lim->side_lo, lim->side_hi)) <= IK_SWING_TWIST_MAX_DEG;
+        jt->limited = strcmp(lim->name, "*") != 0;
+        jt->spill_to = -1;
+    }
+    body_roles roles;
+    body_find_roles(s, &roles);
+    for (int j = roles.hips; j >= 0; j = s->joints[j].parent) rig->joints[j].limited = 0;
+    static const char *const trunk[] = {"Spine", "Chest", "Neck", "Head"};
+    for (size_t i = 0; i + 1 < sizeof trunk / sizeof trunk[0]; i++) {
+        int j = skel_find(s, trunk[i]), up = skel_find(s, trunk[i + 1]);
+        if (j >= 0 && up >= 0 && s->joints[up].parent == j) rig->joints[j].spill_to = up;
     }
     return 0;
+}
+
+double ik_clamp_pose(const ik_rig *rig, quat *rot)
+{
+    double worst = 0;
+    for (int j = 0; j < rig->skel->njoints; j++) {
+        const ik_joint *jt = &rig->joints[j];
+        if (!jt->limited) continue;
+        vec3 c = ik_joint_coords(rig, j, rot[j]);
+        double v[3] = {c.x, c.y, c.z};
+        int moved = 0;
+        for (int k = 0; k < 3; k++) {
+            double to = fmin(fmax(v[k], jt->lo[k]), jt->hi[k]);
+            if (to == v[k]) continue;
+            worst = fmax(worst, fabs(to - v[k]));
+            v[k] = to;
+            moved = 1;
+        }
+        if (!moved) continue;
+        quat q = quat_hemisphere(ik_joint_rotation(rig, j, vec3_make(v[0], v[1], v[2])), rot[j]);
+        if (jt->spill_to >= 0) /* the joint above keeps its global rotation */
+            rot[jt->spill_to] = quat_normalize(quat_mul(quat_mul(quat_conj(q), rot[j]), rot[jt->spill_to]));
+        rot[j] = q;
+    }
+    return worst;
 }
 
 void ik_rig_free(ik_rig *rig)
@@ -154,13 +193,28 @@ void ik_rig_free(ik_rig *rig)
 /* Swing-twist: q_ref^-1 q = swing * twist, the twist about the bone (axis 0)
  * and the swing a rotation vector across it (axes 1 and 2); or the rotation
  * vector of q_ref^-1 q on the three axes. */
+/* How far coordinates lie outside a joint's range (summed over the axes). */
+static double box_excess(const ik_joint *jt, vec3 c)
+{
+    double e = 0;
+    for (int k = 0; k < 3; k++) e += fmax(0, fmax(jt->lo[k] - vec3_get(c, k), vec3_get(c, k) - jt->hi[k]));
+    return e;
+}
+
 vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
 {
     const ik_joint *jt = &rig->joints[j];
     quat d = quat_mul(quat_conj(jt->ref), quat_normalize(local));
     if (!jt->swing_twist) {
         vec3 v = vec3_scale(quat_log(d), 2.0);
-        return vec3_make(vec3_dot(v, jt->axis[0]), vec3_dot(v, jt->axis[1]), vec3_dot(v, jt->axis[2]));
+        vec3 c = vec3_make(vec3_dot(v, jt->axis[0]), vec3_dot(v, jt->axis[1]), vec3_dot(v, jt->axis[2]));
+        /* past a half turn the same rotation is also the vector the long way
+         * round; the range's corners lie there (a raised arm twisted), so the
+         * one nearer the range is read */
+        double len = vec3_len(c);
+        if (len < 1e-9) return c;
+        vec3 other = vec3_scale(c, 1.0 - 2.0 * GEOM_PI / len);
+        return box_excess(jt, other) < box_excess(jt, c) ? other : c;
     }
     double turn = quat_twist_angle(d, jt->axis[0]);
     vec3 swing = vec3_scale(quat_log(quat_mul(d, quat_from_axis_angle(jt->axis[0], -turn))), 2.0);
@@ -590,12 +644,23 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
 {
     ik_target t = *target;
     if (w >= 1) return t;
+    /* the pull fades with the weight too: a target on its way out no longer
+     * holds the effector against what the rest of the edit does to the body
+     * (a hand let go rides with a chest the other arm's reach bends), so the
+     * frame after the window has nothing to jump from */
+    t.position_weight = w * weight_or(t.position_weight, 1.0);
+    t.orientation_weight = w * weight_or(t.orientation_weight, 20.0);
+    t.aim_weight = w * weight_or(t.aim_weight, 20.0);
     vec3 p = gpos[t.joint];
     if (t.has_position) t.position = vec3_lerp(p, t.position, w);
     if (t.has_orientation) t.orientation = quat_slerp(grot[t.joint], quat_normalize(t.orientation), w);
-    if (t.has_aim) { /* from the point the unedited pose looks at, as far away as the target */
-        vec3 gaze = vec3_add(p, vec3_scale(quat_rotate(grot[t.joint], vec3_norm(t.aim_axis)), vec3_dist(t.aim_point, p)));
-        t.aim_point = vec3_lerp(gaze, t.aim_point, w);
+    if (t.has_aim) {
+        /* the gaze turns from where the unedited pose looks by the fraction w
+         * of the angle (a straight line between the two points could pass
+         * next to the eye, where its direction swings round at once) */
+        vec3 gaze = quat_rotate(grot[t.joint], vec3_norm(t.aim_axis)), to = vec3_sub(t.aim_point, p);
+        quat turn = quat_slerp(quat_identity(), quat_between(gaze, vec3_norm(to)), w);
+        t.aim_point = vec3_add(p, vec3_scale(quat_rotate(turn, gaze), vec3_len(to)));
     }
     return t;
 }

@@ -76,6 +76,8 @@ typedef struct {
     double lo[3], hi[3]; /* bounds of (c0, c1, c2), radians */
     double stiffness;
     int swing_twist;     /* coordinates by swing and twist; else one rotation vector (see above) */
+    int limited;         /* has a table entry and is not the hips or above them (they carry the body) */
+    int spill_to;        /* trunk joint next up the spine, which takes what is beyond this one's range; -1 */
 } ik_joint;
 
 typedef struct {
@@ -93,6 +95,14 @@ void ik_rig_free(ik_rig *rig);
 /* Coordinates (c0, c1, c2) of a local rotation of joint j, and back. */
 vec3 ik_joint_coords(const ik_rig *rig, int j, quat local);
 quat ik_joint_rotation(const ik_rig *rig, int j, vec3 coords);
+
+/* Moves every limited joint of a pose (local rotations, in place) into its
+ * range: each coordinate beyond a bound is set to the bound.  What a trunk
+ * joint (Spine, Chest, Neck) bends beyond its range passes on to the joint
+ * above it, so the trunk's upper end keeps its orientation where the next
+ * joint's range allows (a bend to the floor spreads over the spine).  Returns
+ * the largest excess found, radians (0: the pose was inside). */
+double ik_clamp_pose(const ik_rig *rig, quat *rot);
 
 /* The free joints of an IK problem, in any order. */
 typedef struct {
@@ -171,8 +181,8 @@ typedef struct {
  * and a sliding smootherstep weight w over blend_frames on either side.  On
  * every frame with some weight the IK is solved (constraints sharing a frame
  * together) for a synthetic transition target: the effector's unedited
- * position lerped towards the constraint by w (orientation slerped, aim point
- * lerped from where the unedited pose looks).  The blend happens in the space
+ * position lerped towards the constraint by w (orientation slerped, the gaze
+ * turned from where the unedited pose looks by w of the angle).  The blend happens in the space
  * of the target rather than of local rotations, so a hand that must come to
  * rest at a point while the body walks slows down in the world, with velocity
  * and acceleration continuous at the window ends (smootherstep has zero first
@@ -186,8 +196,8 @@ int ik_edit_clip(const ik_rig *rig, motion *m, const ik_constraint *cons, int nc
 
 /* The target on a frame where it has weight w in [0, 1]: the way from where
  * the unedited pose has the effector (gpos, grot: global, of that frame) to
- * target — position lerped, orientation slerped, aim point lerped from where
- * the unedited pose looks. */
+ * target — position lerped, orientation slerped, the aim's direction turned
+ * by w of the angle from where the unedited pose looks. */
 ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, const quat *grot);
 
 /* What to reach on frame f of an edit: fills chain (starts empty) and up to

@@ -355,13 +355,9 @@ int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char
         return rc;
     }
     diag_sink_free(&rig_d);
-    body_roles roles;
-    body_find_roles(s, &roles);
-    unsigned char skip[SKEL_MAX_JOINTS] = {0};
-    for (int j = roles.hips; j >= 0; j = s->joints[j].parent) skip[j] = 1;
     int checked[SKEL_MAX_JOINTS], n = 0;
     for (int j = 0; j < s->njoints; j++)
-        if (!skip[j] && strcmp(ik_limit_for(s->joints[j].name)->name, "*") != 0) checked[n++] = j;
+        if (rig.joints[j].limited) checked[n++] = j;
     free(r->limits);
     r->limits = calloc(n ? (size_t)n : 1, sizeof *r->limits);
     if (!r->limits) {

@@ -1100,6 +1100,8 @@ static void apply_variant(synth_ctx *c, int prim, int n, prim_variant variant)
     }
 }
 
+static ik_rig *limits_rig(synth_ctx *c);
+
 static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant variant, int *first, int *labels)
 {
     const model_primitive *p = &c->m->prims[prim];
@@ -1108,6 +1110,13 @@ static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant var
     if (n > c->tmp.nframes || model_decode(c->dec, prim, x, &c->tmp, 0, rel) != n)
         return diag_error(c->d, NULL, 0, 0, "primitive %s decodes to %d frames", p->name, n);
     apply_variant(c, prim, n, variant);
+    /* what the model decodes beyond a joint's range (its Gaussians reach past
+     * the captured poses) is brought inside before anything builds on it */
+    if (c->has_stand) {
+        ik_rig *rig = limits_rig(c);
+        if (!rig) return -1;
+        for (int k = 0; k < n; k++) ik_clamp_pose(rig, motion_rot(&c->tmp, k));
+    }
     int nj = c->nj, root = c->root;
     double th = c->heading;
     quat qy = quat_from_axis_angle(vec3_make(0, 1, 0), th);
@@ -1928,17 +1937,23 @@ int synth_hold(synth_ctx *c, int n)
     return 0;
 }
 
-ik_rig *synth_rig(synth_ctx *c)
+/* The joint-limit rig on the model's standing pose (where a plan happens to be
+ * when the first edit needs it would shift the limits); NULL, reported, for a
+ * model without a start primitive. */
+static ik_rig *limits_rig(synth_ctx *c)
 {
     if (c->has_rig) return &c->rig;
-    if (synth_ensure_pose(c)) return NULL; /* its users then edit a pose */
-    /* the joint limits are relative to the model's standing pose (where a plan happens to be when the
-     * first edit needs them would shift them) */
     if (!c->has_stand)
         return diag_error(c->d, NULL, 0, 0, "the model has no start primitive to take a standing pose from"), NULL;
     if (ik_rig_init(&c->rig, &c->m->skel, c->stand_trans, c->stand_rot, c->d)) return NULL;
     c->has_rig = 1;
     return &c->rig;
+}
+
+ik_rig *synth_rig(synth_ctx *c)
+{
+    if (synth_ensure_pose(c)) return NULL; /* its users then edit a pose */
+    return limits_rig(c);
 }
 
 static int run_wait(synth_ctx *c, action_run *ar)
@@ -2445,6 +2460,18 @@ static int lock_feet(synth_ctx *c)
     return rc;
 }
 
+/* No joint ends beyond its range: IK keeps the joints it moves inside, and
+ * this brings in what the other edits leave out (a foot keeping its global
+ * rotation while the leg under it turns, blends between in-range poses). */
+static int keep_in_limits(synth_ctx *c)
+{
+    if (!c->has_stand || c->out.n == 0) return 0;
+    ik_rig *rig = limits_rig(c);
+    if (!rig) return -1;
+    for (int f = 0; f < c->out.n; f++) ik_clamp_pose(rig, out_rot(c, f));
+    return 0;
+}
+
 /* Events at the frames of their labels. */
 static int place_events(synth_ctx *c, action_run *ar)
 {
@@ -2506,6 +2533,7 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
     }
     if (!rc && c.out.n == 0) rc = synth_ensure_pose(&c);
     if (!rc) rc = lock_feet(&c);
+    if (!rc) rc = keep_in_limits(&c);
     if (!rc) rc = compose_apply(&c);
     if (!rc) rc = measure_constraints(&c, sc, plan);
     if (!rc && motion_init(out, c.out.n, c.nj, m->fps)) rc = diag_error(d, NULL, 0, 0, "out of memory");

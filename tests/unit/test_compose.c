@@ -11,6 +11,7 @@
 
 #include "runtime/core/bvh.h"
 #include "runtime/synth/model_store.h"
+#include "runtime/synth/motion_eval.h"
 #include "runtime/synth/sidecar.h"
 #include "runtime/synth/synth.h"
 #include "tests/support/testmodel.h"
@@ -57,6 +58,31 @@ static void result_free(result *r)
     sidecar_free(&r->sc);
 }
 
+/* No joint of the motion beyond its range (ik.h's table, relative to the
+ * model's standing pose, as synthesis limits it). */
+static void assert_within_limits(const result *r)
+{
+    diag_sink d;
+    diag_sink_init(&d);
+    model_decoder *dec = model_decoder_create(&model, &d);
+    assert_non_null(dec);
+    motion stand;
+    assert_int_equal(motion_init(&stand, 1, model.skel.njoints, model.fps), 0);
+    assert_int_equal(model_standing_pose(&model, dec, motion_trans(&stand, 0), motion_rot(&stand, 0)), 0);
+    meval_report rep;
+    memset(&rep, 0, sizeof rep);
+    assert_int_equal(meval_limits(&rep, &r->skel, &r->mo, "standing pose", &model.skel, &stand, &d), 0);
+    for (int i = 0; i < rep.nlimits; i++)
+        if (rep.limits[i].frames)
+            printf("  %s beyond its range on %d frames, by %.1f deg at frame %d\n", rep.limits[i].name,
+                   rep.limits[i].frames, rep.limits[i].worst_deg, rep.limits[i].worst_frame);
+    assert_int_equal(rep.limit_frames, 0);
+    meval_free(&rep);
+    motion_free(&stand);
+    model_decoder_destroy(dec);
+    diag_sink_free(&d);
+}
+
 static void synth_json(const char *json, result *r)
 {
     diag_sink d;
@@ -75,6 +101,7 @@ static void synth_json(const char *json, result *r)
     assert_int_equal(sidecar_write_file(&sc, js, &d), 0);
     assert_int_equal(bvh_read_file(bvh, &r->skel, &r->mo, &d), 0);
     assert_int_equal(sidecar_read_file(js, &r->sc, &d), 0);
+    assert_within_limits(r);
     diag_sink_free(&d);
     motion_free(&mo);
     sidecar_free(&sc);
@@ -332,7 +359,9 @@ static void test_turn_in_place(void **state)
     result_free(&r);
 }
 
-/* Carry with both hands: the hands keep the object's width between them while walking. */
+/* Carry with both hands: the hands keep the object's width between them while
+ * walking; one hand then inserts the object, going on from where it held it
+ * (not from where the captured reach has the hand). */
 static void test_carry_both_hands_keeps_the_object(void **state)
 {
     (void)state;
@@ -343,10 +372,13 @@ static void test_carry_both_hands_keeps_the_object(void **state)
         "\"events\": [{\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"9\"},"
         "{\"event\": \"attach\", \"label\": \"contact\", \"joint\": \"Hand_R\", \"object\": \"9\"}]},"
         "{\"action\": \"carry\", \"hand\": \"both\", \"constraints\": [{\"type\": \"trajectory\", \"joint\": \"Hips\","
-        "\"points\": [[0, null, 0], [0, null, 150], [0, null, 300]]}]}]}";
+        "\"points\": [[0, null, 0], [0, null, 150], [0, null, 300]]}]},"
+        "{\"action\": \"insert\", \"hand\": \"left\", \"constraints\": ["
+        "{\"type\": \"keyframe\", \"joint\": \"Hand_L\", \"label\": \"contact\", \"position\": [18, 95, 340]}],"
+        "\"events\": [{\"event\": \"detach\", \"label\": \"contact\", \"joint\": \"Hand_L\", \"object\": \"9\"}]}]}";
     result r;
     synth_json(json, &r);
-    const sidecar_action *pick = &r.sc.actions[0], *carry = &r.sc.actions[1];
+    const sidecar_action *pick = &r.sc.actions[0], *carry = &r.sc.actions[1], *insert = &r.sc.actions[2];
     int e = label_frame(pick, "end_contact");
     double worst = 0;
     for (int f = e; f <= carry->last; f++)
@@ -357,6 +389,17 @@ static void test_carry_both_hands_keeps_the_object(void **state)
     assert_true(worst < 2.0);
     assert_true(hypot(hips.x, hips.z - 300) < 5.0);
     assert_non_null(carry->composition);
+    /* relative to the hips: the arms' own motion, whatever the walk's end does */
+    double step = 0;
+    for (int f = carry->last - 5; f < label_frame(insert, "start_contact"); f++)
+        for (int side = 0; side < 2; side++) {
+            vec3 now = vec3_sub(joint_at(&r, f, hand_joint(side)), joint_at(&r, f, "Hips"));
+            vec3 next = vec3_sub(joint_at(&r, f + 1, hand_joint(side)), joint_at(&r, f + 1, "Hips"));
+            step = fmax(step, vec3_dist(now, next));
+        }
+    printf("carry then insert: the hands move %.1f cm per frame at most, relative to the hips, from the carry into "
+           "the reach\n", step);
+    assert_true(step < 6.0);
     result_free(&r);
 }
 

@@ -63,6 +63,71 @@ static void test_joint_coords_swing_twist(void **state)
     test_rig_unload(&fx);
 }
 
+/* A pose beyond the limits is brought inside: a limb joint is set to its bound;
+ * a spine bent further than its range passes the rest up to the chest, whose
+ * global rotation stays where the chest's own range allows. */
+static void test_clamp_pose(void **state)
+{
+    (void)state;
+    fixture fx;
+    test_rig_load(&fx, STAND);
+    int spine = test_rig_joint(&fx, "Spine"), chest = test_rig_joint(&fx, "Chest");
+    int elbow = test_rig_joint(&fx, "LowerArm_R"), hips = test_rig_joint(&fx, "Hips");
+    const ik_joint *js = &fx.rig.joints[spine], *jc = &fx.rig.joints[chest], *je = &fx.rig.joints[elbow];
+    assert_int_equal(js->spill_to, chest);
+    assert_int_equal(je->spill_to, -1);
+    assert_false(fx.rig.joints[hips].limited); /* the hips carry the body */
+    quat rot[SKEL_MAX_JOINTS];
+    memcpy(rot, motion_rot(&fx.m, 0), sizeof(quat) * (size_t)fx.s.njoints);
+    assert_true(ik_clamp_pose(&fx.rig, rot) < 1 * GEOM_DEG); /* the stance is inside */
+    double over = 15 * GEOM_DEG;
+    rot[spine] = ik_joint_rotation(&fx.rig, spine, vec3_make(0, js->hi[1] + over, 0));
+    rot[elbow] = ik_joint_rotation(&fx.rig, elbow, vec3_make(je->hi[0] + 2 * over, 0.5, 0));
+    quat chest_global = quat_mul(rot[spine], rot[chest]);
+    double excess = ik_clamp_pose(&fx.rig, rot);
+    assert_true(fabs(excess - 2 * over) < 1e-6);
+    vec3 cs = ik_joint_coords(&fx.rig, spine, rot[spine]), ce = ik_joint_coords(&fx.rig, elbow, rot[elbow]);
+    assert_true(fabs(cs.y - js->hi[1]) < 1e-9);
+    assert_true(fabs(ce.x - je->hi[0]) < 1e-9 && fabs(ce.y - 0.5) < 1e-9);
+    vec3 cc = ik_joint_coords(&fx.rig, chest, rot[chest]);
+    assert_true(cc.y > jc->lo[1] - 1e-9 && cc.y < jc->hi[1] + 1e-9);
+    double kept = 2 * acos(fmin(1, fabs(quat_dot(quat_mul(rot[spine], rot[chest]), chest_global))));
+    printf("clamp: spine %.0f deg over passes on to the chest, whose global rotation moved %.2f deg\n", over / GEOM_DEG,
+           kept / GEOM_DEG);
+    assert_true(kept < 1e-6); /* 15 degrees fit in the chest's range */
+    test_rig_unload(&fx);
+}
+
+/* Blending towards an aim: the gaze turns by the weight's share of the angle
+ * (a point behind the head is not reached through the eye), and the pull
+ * fades with the weight. */
+static void test_blend_target_turns_the_gaze(void **state)
+{
+    (void)state;
+    fixture fx;
+    test_rig_load(&fx, STAND);
+    int head = test_rig_joint(&fx, "Head");
+    vec3 g[SKEL_MAX_JOINTS];
+    quat gr[SKEL_MAX_JOINTS];
+    fk_frame(&fx.s, &fx.m, 0, g, gr);
+    vec3 axis = quat_rotate(quat_conj(gr[head]), fx.rig.forward); /* the gaze looks ahead */
+    ik_target t = {0};
+    t.joint = head;
+    t.has_aim = 1;
+    t.aim_axis = axis;
+    t.aim_point = vec3_sub(g[head], vec3_scale(fx.rig.forward, 100)); /* straight behind */
+    for (int k = 1; k < 4; k++) {
+        double w = 0.25 * k;
+        ik_target b = ik_blend_target(&t, w, g, gr);
+        vec3 to = vec3_sub(b.aim_point, g[head]);
+        double angle = acos(fmax(-1, fmin(1, vec3_dot(vec3_norm(to), fx.rig.forward))));
+        assert_true(fabs(angle - w * GEOM_PI) < 1e-6);
+        assert_true(fabs(vec3_len(to) - 100) < 1e-6);
+        assert_true(fabs(b.aim_weight - 20 * w) < 1e-12);
+    }
+    test_rig_unload(&fx);
+}
+
 /* Elbow bend straight from the positions: 0 (straight) .. 150 degrees. */
 static double elbow_bend_deg(const vec3 *g, int upper, int lower, int hand)
 {
@@ -404,6 +469,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_joint_coords_swing_twist),
+        cmocka_unit_test(test_clamp_pose),
+        cmocka_unit_test(test_blend_target_turns_the_gaze),
         cmocka_unit_test(test_reach_heights),
         cmocka_unit_test(test_unreachable_low_target_closest_pose),
         cmocka_unit_test(test_low_target_from_squat),
