@@ -151,11 +151,24 @@ void dtw_warp_function(const dtw_result *res, int nref, double *warp)
     }
 }
 
-void dtw_warp_make_strict(double *warp, int n, double mix)
+void dtw_warp_floor_rate(double *warp, int n, double share)
 {
     if (n < 2) return;
-    double w0 = warp[0], step = (warp[n - 1] - warp[0]) / (n - 1);
-    for (int i = 1; i < n - 1; i++) warp[i] = (1 - mix) * warp[i] + mix * (w0 + step * i);
+    double floor_inc = share * (warp[n - 1] - warp[0]) / (n - 1), deficit = 0, excess = 0;
+    for (int i = 1; i < n; i++) {
+        double inc = warp[i] - warp[i - 1];
+        if (inc < floor_inc) deficit += floor_inc - inc;
+        else excess += inc - floor_inc;
+    }
+    if (deficit <= 0 || excess <= 0) return;
+    /* the runs below the floor are raised to it and the time they gain is
+     * taken from the others in proportion to what they have above it */
+    double keep = 1 - deficit / excess, before = warp[0];
+    for (int i = 1; i < n - 1; i++) {
+        double inc = warp[i] - before;
+        before = warp[i];
+        warp[i] = warp[i - 1] + (inc < floor_inc ? floor_inc : floor_inc + (inc - floor_inc) * keep);
+    }
 }
 
 int dtw_z_transform(const double *warp, int n, double *z, diag_sink *d)

@@ -38,10 +38,16 @@ void dtw_result_free(dtw_result *res);
 /* Warping function w[nref]: for each reference frame, the mean of the sample frames the
  * path matches to it.  Monotone non-decreasing, w[0] >= 0, w[nref-1] <= nsample-1. */
 void dtw_warp_function(const dtw_result *res, int nref, double *warp);
-/* Makes a non-decreasing warp strictly increasing in place while keeping both ends:
- * w <- (1 - mix) w + mix · chord, so every increment is at least mix · (w[n-1] - w[0]) / (n-1).
- * mix in (0, 1]; a few percent removes the flat steps DTW leaves. */
-void dtw_warp_make_strict(double *warp, int n, double mix);
+/* Bounds a non-decreasing warp's rate from below while keeping both ends:
+ * every increment becomes at least share times the mean increment (share in
+ * (0, 1)), the increments below that raised to it and the others shortened
+ * in proportion to what they have above it; the warp is then strictly
+ * increasing, as the Z-transform needs.  DTW leaves flat runs, most at a
+ * clip's ends, where its path is pinned to the matrix's corners and hugs its
+ * edges, matching runs of reference frames to one sample frame.  Decoded, a
+ * run packs much canonical motion into one frame: with a floor of 5 % the
+ * primitives' last frames jumped at up to twice the captured speed. */
+void dtw_warp_floor_rate(double *warp, int n, double share);
 /* Z-transform of a strictly increasing warp: z[0] = w[0], z[i] = log(w[i] - w[i-1]).
  * Fails (naming the frame) when an increment is not positive. */
 int dtw_z_transform(const double *warp, int n, double *z, diag_sink *d);

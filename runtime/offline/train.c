@@ -20,7 +20,12 @@
 #include "runtime/synth/model_store.h"
 
 #define NFEAT (3 * SEG_ROLE_COUNT) /* DTW features: body role joint positions, cm */
-#define WARP_STRICT_MIX 0.05
+/* The slowest a warp may run: this share of its clip's mean rate
+ * (dtw_warp_floor_rate).  Over the example plans and the IR benchmark, 0.05
+ * left 3 of 292 seams above the model's own accelerations (worst 1.28 x),
+ * 0.3 none (0.97 x); 0.4 and 0.5 made the joins of walks with reaches worse
+ * again, or the planted feet of a small model slide. */
+#define WARP_MIN_RATE_SHARE 0.3
 /* Canonical frames per reference frame.  Sampling a clip at the reference's
  * frames drops the detail between them where the clip is slower (the instants a
  * foot lands and stops), and decoding interpolates the canonical curve again:
@@ -752,7 +757,7 @@ static int align_clips(group_data *gd, const train_clip *ref, diag_sink *d)
             }
             dtw_warp_function(&r, N, w);
             dtw_result_free(&r);
-            dtw_warp_make_strict(w, N, WARP_STRICT_MIX);
+            dtw_warp_floor_rate(w, N, WARP_MIN_RATE_SHARE);
             /* stretch onto the whole clip: the warp's ends are the clip's ends */
             double a = w[0], span = w[N - 1] - w[0];
             for (int u = 0; u < N; u++) w[u] = span > 0 ? (w[u] - a) * (c->nframes - 1) / span : u;

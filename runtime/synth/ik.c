@@ -147,6 +147,12 @@ int ik_rig_init(ik_rig *rig, const skeleton *s, const vec3 *ref_trans, const qua
         jt->swing_twist = fmax(fmax(-lim->flex_lo, lim->flex_hi), fmax(-lim->side_lo, lim->side_hi)) <= IK_SWING_TWIST_MAX_DEG;
         jt->limited = strcmp(lim->name, "*") != 0;
         jt->spill_to = -1;
+        /* no coordinate exceeds the rotation's angle from the reference (a
+         * twist or swing is at most the whole turn, a rotation vector's
+         * component at most its length) */
+        double inner = GEOM_PI;
+        for (int k = 0; k < 3; k++) inner = fmin(inner, fmax(0, fmin(-jt->lo[k], jt->hi[k])));
+        jt->inside_cos = cos(0.5 * inner);
     }
     body_roles roles;
     body_find_roles(s, &roles);
@@ -164,7 +170,7 @@ double ik_clamp_pose(const ik_rig *rig, quat *rot)
     double worst = 0;
     for (int j = 0; j < rig->skel->njoints; j++) {
         const ik_joint *jt = &rig->joints[j];
-        if (!jt->limited) continue;
+        if (!jt->limited || fabs(quat_dot(jt->ref, quat_normalize(rot[j]))) >= jt->inside_cos) continue;
         vec3 c = ik_joint_coords(rig, j, rot[j]);
         double v[3] = {c.x, c.y, c.z};
         int moved = 0;
@@ -452,8 +458,6 @@ void ik_options_default(ik_options *o)
     o->tolerance_cm = 0.05;
 }
 
-/* Fills the report's errors for the current pose; returns the largest
- * weighted target residual (cm). */
 /* Fills the report's errors of targets for a pose's global positions and
  * rotations; returns the largest weighted target residual (cm). */
 static double targets_error(const ik_target *targets, int ntargets, const vec3 *gpos, const quat *grot,
@@ -651,6 +655,7 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
     t.position_weight = w * weight_or(t.position_weight, 1.0);
     t.orientation_weight = w * weight_or(t.orientation_weight, 20.0);
     t.aim_weight = w * weight_or(t.aim_weight, 20.0);
+    t.fade = w;
     vec3 p = gpos[t.joint];
     if (t.has_position) t.position = vec3_lerp(p, t.position, w);
     if (t.has_orientation) t.orientation = quat_slerp(grot[t.joint], quat_normalize(t.orientation), w);
@@ -698,7 +703,7 @@ static int same_targets(const ik_target *a, const ik_target *b, int na, int nb)
         const ik_target *x = &a[i], *y = &b[i];
         if (x->joint != y->joint || x->has_position != y->has_position || x->has_orientation != y->has_orientation ||
             x->has_aim != y->has_aim || x->position_weight != y->position_weight ||
-            x->orientation_weight != y->orientation_weight || x->aim_weight != y->aim_weight)
+            x->orientation_weight != y->orientation_weight || x->aim_weight != y->aim_weight || x->fade != y->fade)
             return 0;
         if (x->has_position && !vec3_same(x->position, y->position)) return 0;
         if (x->has_orientation && memcmp(&x->orientation, &y->orientation, sizeof x->orientation)) return 0;
@@ -753,32 +758,39 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         /* the previous frame's edit carries over (IK_EDIT_CARRY of it): the regulariser then pulls towards
          * this frame's pose edited as the last one was, so neighbouring frames find the same solution
          * branch (an elbow does not swivel from one frame to the next), while the rest of the edit fades
-         * back towards the unedited motion */
-        quat delta[SKEL_MAX_JOINTS];
-        if (same_chain)
-            for (int k = 0; k < chain.njoints; k++) {
-                int j = chain.joints[k];
-                delta[k] = quat_mul(quat_conj(prev_in[j]), motion_rot(m, f - 1)[j]);
-            }
+         * back towards the unedited motion.  A joint carries less as the targets it moves fade out of
+         * their blend window, so its edit is gone when the window ends, whatever the other targets of
+         * the chain do (a hand let go while the other reaches does not jump on the frame after) */
+        int carrying = prev == f - 1;
+        quat delta[IK_MAX_CHAIN];
+        double carry[IK_MAX_CHAIN];
+        for (int k = 0; carrying && k < chain.njoints; k++) {
+            int j = chain.joints[k];
+            delta[k] = quat_mul(quat_conj(prev_in[j]), motion_rot(m, f - 1)[j]);
+            carry[k] = 0;
+            for (int t = 0; t < nt; t++)
+                if (is_ancestor_or_self(rig->skel, j, targets[t].joint) && is_ancestor_or_self(rig->skel, targets[t].top, j))
+                    carry[k] = fmax(carry[k], targets[t].fade > 0 ? targets[t].fade : 1.0);
+            carry[k] *= IK_EDIT_CARRY;
+        }
         memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);
         memcpy(prev_targets, targets, sizeof(ik_target) * (size_t)nt);
         prev_nt = nt;
         /* the carried start stays within the limits (or the unedited pose where that is beyond them): the
          * solve lets a joint stay where its start is, so a start carried past a limit would walk the edit
          * past it frame by frame */
-        if (same_chain)
-            for (int k = 0; k < chain.njoints; k++) {
-                int j = chain.joints[k];
-                const ik_joint *jt = &rig->joints[j];
-                quat carried = quat_normalize(quat_mul(rot[j], quat_slerp(quat_identity(), delta[k], IK_EDIT_CARRY)));
-                vec3 own = ik_joint_coords(rig, j, rot[j]), cc = ik_joint_coords(rig, j, carried);
-                double v[3];
-                for (int i = 0; i < 3; i++) {
-                    double lo = fmin(jt->lo[i], vec3_get(own, i)), hi = fmax(jt->hi[i], vec3_get(own, i));
-                    v[i] = fmin(fmax(vec3_get(cc, i), lo), hi);
-                }
-                rot[j] = quat_hemisphere(ik_joint_rotation(rig, j, vec3_make(v[0], v[1], v[2])), carried);
+        for (int k = 0; carrying && k < chain.njoints; k++) {
+            int j = chain.joints[k];
+            const ik_joint *jt = &rig->joints[j];
+            quat carried = quat_normalize(quat_mul(rot[j], quat_slerp(quat_identity(), delta[k], carry[k])));
+            vec3 own = ik_joint_coords(rig, j, rot[j]), cc = ik_joint_coords(rig, j, carried);
+            double v[3];
+            for (int i = 0; i < 3; i++) {
+                double lo = fmin(jt->lo[i], vec3_get(own, i)), hi = fmax(jt->hi[i], vec3_get(own, i));
+                v[i] = fmin(fmax(vec3_get(cc, i), lo), hi);
             }
+            rot[j] = quat_hemisphere(ik_joint_rotation(rig, j, vec3_make(v[0], v[1], v[2])), carried);
+        }
         if (ik_solve_pose(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, &r, d) != 0) {
             free(prev_in);
             return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);

@@ -78,6 +78,7 @@ typedef struct {
     int swing_twist;     /* coordinates by swing and twist; else one rotation vector (see above) */
     int limited;         /* has a table entry and is not the hips or above them (they carry the body) */
     int spill_to;        /* trunk joint next up the spine, which takes what is beyond this one's range; -1 */
+    double inside_cos;   /* |q_ref . q| at least this: turned less than the range's nearest bound, inside */
 } ik_joint;
 
 typedef struct {
@@ -139,6 +140,7 @@ typedef struct {
     vec3 aim_axis;        /* unit direction in the joint's local frame ... */
     vec3 aim_point;       /* ... that should point at this global point */
     double position_weight, orientation_weight, aim_weight;
+    double fade;          /* a blend window's weight the weights were scaled by (ik_blend_target); 0: none (1) */
     int top;
 } ik_target;
 

@@ -465,10 +465,13 @@ namespace {
 // callback sees the parameters clamped into their bounds, and a coordinate
 // beyond its bound has no effect (a zero Jacobian column), so the
 // Levenberg-Marquardt steps stop pushing it out.  The callback's Jacobian is
-// row-major; TinySolver's column-major.
+// row-major; TinySolver's column-major.  N parameters fixed at compile time
+// (or Eigen::Dynamic): IK's chains have a few sizes, and fixed-size normal
+// equations and LDLT run several times faster than dynamic ones.
+template <int N>
 struct small_function {
     using Scalar = double;
-    enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
+    enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = N };
     solver_residual_fn fn;
     void *user;
     int n, nres;
@@ -506,6 +509,66 @@ struct small_function {
 // columns back (so those whose gradient points inwards move in again).
 constexpr int small_rounds = 4;
 
+int callback_failed(solver_result *result, diag_sink *d)
+{
+    set_message(result, "the residual callback failed");
+    result->termination = SOLVER_FAILED;
+    return fail(d, result->message);
+}
+
+template <int N>
+int solve_small(double *x, int n, const double *lo, const double *hi, int nres, solver_residual_fn fn, void *user,
+                const solver_options *o, solver_result *result, diag_sink *d)
+{
+    std::vector<double> lower(n, -HUGE_VAL), upper(n, HUGE_VAL), full(n), jac((size_t)nres * n), res(nres);
+    Eigen::Matrix<double, N, 1> v(n);
+    for (int i = 0; i < n; i++) {
+        if (lo) lower[i] = lo[i];
+        if (hi) upper[i] = hi[i];
+        if (std::isnan(lower[i]) || std::isnan(upper[i]) || lower[i] > upper[i])
+            return fail(d, "bound needs lower <= upper (and no NaN)");
+        v[i] = std::min(std::max(x[i], lower[i]), upper[i]);
+    }
+    small_function<N> f{fn, user, n, nres, lower.data(), upper.data(), &full, &jac};
+    if (!f(v.data(), res.data(), nullptr)) return callback_failed(result, d);
+    double cost = 0;
+    for (double r : res) cost += 0.5 * r * r;
+    result->initial_cost = cost;
+    ceres::TinySolver<small_function<N>> solver;
+    solver.options.gradient_tolerance = o->gradient_tolerance;
+    solver.options.parameter_tolerance = o->parameter_tolerance;
+    solver.options.function_tolerance = o->function_tolerance * std::max(cost, 1e-300); // TinySolver's is absolute
+    solver.options.initial_trust_region_radius = o->initial_trust_region_radius;
+    int iterations = 0;
+    bool converged = false, outside = false;
+    for (int round = 0; round < small_rounds && iterations < o->max_iterations; round++) {
+        solver.options.max_num_iterations = o->max_iterations - iterations;
+        const auto &summary = solver.Solve(f, &v);
+        if (f.failed) return callback_failed(result, d);
+        iterations += std::max(summary.iterations, 0);
+        cost = summary.final_cost;
+        outside = false;
+        for (int i = 0; i < n; i++) {
+            double c = std::min(std::max(v[i], lower[i]), upper[i]);
+            outside |= c != v[i];
+            v[i] = c;
+        }
+        converged = summary.status != ceres::TinySolver<small_function<N>>::HIT_MAX_ITERATIONS;
+        if (!outside) break;
+    }
+    if (outside) { /* the rounds ran out beyond a bound: the cost at the clamped point */
+        if (!f(v.data(), res.data(), nullptr)) return callback_failed(result, d);
+        cost = 0;
+        for (double r : res) cost += 0.5 * r * r;
+    }
+    for (int i = 0; i < n; i++) x[i] = v[i];
+    result->final_cost = cost;
+    result->iterations = iterations;
+    result->termination = converged ? SOLVER_CONVERGED : SOLVER_NO_CONVERGENCE;
+    set_message(result, converged ? "converged" : "iteration limit reached");
+    return 0;
+}
+
 } // namespace
 
 extern "C" int solver_solve_small(double *x, int n, const double *lo, const double *hi, int nres,
@@ -517,59 +580,15 @@ extern "C" int solver_solve_small(double *x, int n, const double *lo, const doub
     result->termination = SOLVER_INVALID;
     if (!x || !fn || !o || n < 1 || n > SOLVER_SMALL_MAX || nres < 1 || o->max_iterations < 0)
         return fail(d, "small problem needs 1..SOLVER_SMALL_MAX parameters, residuals, a callback and options");
-    auto callback_failed = [&]() {
-        set_message(result, "the residual callback failed");
-        result->termination = SOLVER_FAILED;
-        return fail(d, result->message);
-    };
     try {
-        std::vector<double> lower(n, -HUGE_VAL), upper(n, HUGE_VAL), full(n), jac((size_t)nres * n), res(nres);
-        Eigen::VectorXd v(n);
-        for (int i = 0; i < n; i++) {
-            if (lo) lower[i] = lo[i];
-            if (hi) upper[i] = hi[i];
-            if (std::isnan(lower[i]) || std::isnan(upper[i]) || lower[i] > upper[i])
-                return fail(d, "bound needs lower <= upper (and no NaN)");
-            v[i] = std::min(std::max(x[i], lower[i]), upper[i]);
+        switch (n) { /* the IK's chains: head or a leg (2 joints), both legs, an arm with the spine, both */
+        case 6: return solve_small<6>(x, n, lo, hi, nres, fn, user, o, result, d);
+        case 9: return solve_small<9>(x, n, lo, hi, nres, fn, user, o, result, d);
+        case 12: return solve_small<12>(x, n, lo, hi, nres, fn, user, o, result, d);
+        case 18: return solve_small<18>(x, n, lo, hi, nres, fn, user, o, result, d);
+        case 30: return solve_small<30>(x, n, lo, hi, nres, fn, user, o, result, d);
+        default: return solve_small<Eigen::Dynamic>(x, n, lo, hi, nres, fn, user, o, result, d);
         }
-        small_function f{fn, user, n, nres, lower.data(), upper.data(), &full, &jac};
-        if (!f(v.data(), res.data(), nullptr)) return callback_failed();
-        double cost = 0;
-        for (double r : res) cost += 0.5 * r * r;
-        result->initial_cost = cost;
-        ceres::TinySolver<small_function> solver;
-        solver.options.gradient_tolerance = o->gradient_tolerance;
-        solver.options.parameter_tolerance = o->parameter_tolerance;
-        solver.options.function_tolerance = o->function_tolerance * std::max(cost, 1e-300); // TinySolver's is absolute
-        solver.options.initial_trust_region_radius = o->initial_trust_region_radius;
-        int iterations = 0;
-        bool converged = false, outside = false;
-        for (int round = 0; round < small_rounds && iterations < o->max_iterations; round++) {
-            solver.options.max_num_iterations = o->max_iterations - iterations;
-            const auto &summary = solver.Solve(f, &v);
-            if (f.failed) return callback_failed();
-            iterations += std::max(summary.iterations, 0);
-            cost = summary.final_cost;
-            outside = false;
-            for (int i = 0; i < n; i++) {
-                double c = std::min(std::max(v[i], lower[i]), upper[i]);
-                outside |= c != v[i];
-                v[i] = c;
-            }
-            converged = summary.status != ceres::TinySolver<small_function>::HIT_MAX_ITERATIONS;
-            if (!outside) break;
-        }
-        if (outside) { /* the rounds ran out beyond a bound: the cost at the clamped point */
-            if (!f(v.data(), res.data(), nullptr)) return callback_failed();
-            cost = 0;
-            for (double r : res) cost += 0.5 * r * r;
-        }
-        for (int i = 0; i < n; i++) x[i] = v[i];
-        result->final_cost = cost;
-        result->iterations = iterations;
-        result->termination = converged ? SOLVER_CONVERGED : SOLVER_NO_CONVERGENCE;
-        set_message(result, converged ? "converged" : "iteration limit reached");
-        return 0;
     } catch (...) {
         set_message(result, "out of memory while solving");
         result->termination = SOLVER_FAILED;

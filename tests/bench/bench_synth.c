@@ -3,9 +3,11 @@
  * per plan the frames, primitives, time (frames/s; goal >= 20 000) and per
  * primitive, the hips' distance from the path's end (goal <= 5 cm), hand
  * keyframe errors (goal median <= 1 cm, max <= 2 cm), the planted-foot slide
- * against the capture's, and every step's latent log-likelihood against the
- * 5th percentile of its primitive's training latents (model_stats).  Figures only: plans
- * the model cannot do are listed with the reason. */
+ * against the capture's, every step's latent log-likelihood against the
+ * 5th percentile of its primitive's training latents (model_stats), frames
+ * with a joint beyond its limit (goal none; motion_eval.h, against the model's
+ * standing pose) and seams above the model's own accelerations (goal none).
+ * Figures only: plans the model cannot do are listed with the reason. */
 #include <glob.h>
 #include <math.h>
 #include <stdio.h>
@@ -58,8 +60,17 @@ int main(void)
         printf("bench_synth: no plans in examples/ir\n");
         return 1;
     }
+    model_decoder *dec = model_decoder_create(&m, &d);
+    motion stand;
+    if (!dec || motion_init(&stand, 1, m.skel.njoints, m.fps) ||
+        model_standing_pose(&m, dec, motion_trans(&stand, 0), motion_rot(&stand, 0))) {
+        printf("bench_synth: the model has no standing pose\n");
+        return 1;
+    }
+    model_decoder_destroy(dec);
     double hand[256];
-    int nhand = 0;
+    int nhand = 0, limit_frames = 0, seams = 0, seams_above = 0;
+    double worst_seam = 0;
     long frames = 0;
     double seconds = 0, worst_hips = 0, worst_prim = 0;
     int prims = 0, low_ll = 0;
@@ -98,8 +109,17 @@ int main(void)
             }
         }
         meval_report r;
-        double slide = meval_run(name, &m.skel, &mo, NULL, &r, NULL) ? NAN : r.slide_cm_s;
-        if (!isnan(slide)) meval_free(&r);
+        double slide = NAN;
+        if (!meval_run(name, &m.skel, &mo, &sc, &r, NULL)) {
+            slide = r.slide_cm_s;
+            if (!meval_limits(&r, &m.skel, &mo, model_path, &m.skel, &stand, NULL)) limit_frames += r.limit_frames;
+            if (!meval_model_seams(&r, &m, model_path, &m.skel, &sc, NULL)) {
+                seams += r.nseams;
+                seams_above += r.seams_above_model;
+                if (r.max_vs_model > worst_seam) worst_seam = r.max_vs_model;
+            }
+            meval_free(&r);
+        }
         printf("%-44s %4d frames %3d prims %7.1f ms (%6.0f frames/s, %5.2f ms/prim max)  hips end %.2f cm  "
                "slide %.2f cm/s\n",
                name, ss.nframes, ss.nprims, 1e3 * ss.seconds, ss.nframes / ss.seconds, 1e3 * ss.prim_seconds_max, hips,
@@ -129,6 +149,10 @@ int main(void)
     }
     printf("steps below the 5th percentile log-likelihood of their training latents: %d of %d\n", low_ll, prims);
     printf("capture foot slide (walk_normal_001): %.2f cm/s\n", cap_slide);
+    printf("joint limits: %d of %ld frames with a joint beyond its limit (goal 0)\n", limit_frames, frames);
+    printf("seams above the model's own accelerations: %d of %d, worst %.2f x (goal 0)\n", seams_above, seams,
+           worst_seam);
+    motion_free(&stand);
     model_free(&m);
     diag_sink_free(&d);
     return 0;

@@ -95,6 +95,19 @@ static void test_clamp_pose(void **state)
     printf("clamp: spine %.0f deg over passes on to the chest, whose global rotation moved %.2f deg\n", over / GEOM_DEG,
            kept / GEOM_DEG);
     assert_true(kept < 1e-6); /* 15 degrees fit in the chest's range */
+    /* the quick test that skips a joint (turned less than its nearest bound) never skips one beyond */
+    unsigned seed = 7;
+    for (int j = 0; j < fx.s.njoints; j++) {
+        const ik_joint *jt = &fx.rig.joints[j];
+        if (!jt->limited) continue;
+        for (int k = 0; k < 200; k++) {
+            vec3 axis = vec3_norm(vec3_make(rand_r(&seed) / (double)RAND_MAX - 0.5, rand_r(&seed) / (double)RAND_MAX - 0.5,
+                                            rand_r(&seed) / (double)RAND_MAX - 0.5));
+            quat q = quat_mul(jt->ref, quat_from_axis_angle(axis, 2 * acos(jt->inside_cos) * (rand_r(&seed) / (double)RAND_MAX)));
+            vec3 c = ik_joint_coords(&fx.rig, j, q);
+            for (int i = 0; i < 3; i++) assert_true(vec3_get(c, i) >= jt->lo[i] - 1e-9 && vec3_get(c, i) <= jt->hi[i] + 1e-9);
+        }
+    }
     test_rig_unload(&fx);
 }
 

@@ -133,7 +133,9 @@ static void test_identity_and_weights(void **state)
 static void test_z_transform_round_trip(void **state)
 {
     (void)state;
-    /* A DTW-like warp with flat steps: strict after mixing, ends kept, then the round trip. */
+    /* A DTW-like warp with flat steps: every increment raised to at least half
+     * the mean after the rate floor, ends kept, the rest only shortened, then
+     * the round trip. */
     enum { N = 50 };
     double w[N], z[N], back[N];
     for (int i = 0; i < N; i++) w[i] = floor(i * 1.3 / 2.0) * 2.0;
@@ -144,12 +146,19 @@ static void test_z_transform_round_trip(void **state)
     assert_non_null(strstr(diag_first_error(&d, msg, sizeof msg), "does not increase at frame"));
     double w0 = w[0], wn = w[N - 1], orig[N];
     memcpy(orig, w, sizeof w);
-    dtw_warp_make_strict(w, N, 0.05);
-    assert_true(w[0] == w0 && w[N - 1] == wn);
+    dtw_warp_floor_rate(w, N, 0.5);
+    double mean = (wn - w0) / (N - 1);
+    assert_true(w[0] == w0 && fabs(w[N - 1] - wn) < 1e-12);
     for (int i = 1; i < N; i++) {
-        assert_true(w[i] - w[i - 1] >= 0.05 * (wn - w0) / (N - 1) * (1 - 1e-12));
-        assert_true(fabs(w[i] - orig[i]) <= 0.05 * 2.0 + 1e-12);
+        double inc = w[i] - w[i - 1], was = orig[i] - orig[i - 1];
+        assert_true(inc >= 0.5 * mean * (1 - 1e-12));
+        if (was > 0.5 * mean) assert_true(inc <= was + 1e-12 && inc >= 0.5 * mean); /* shortened, not below the floor */
     }
+    /* a warp already above the floor is left as it is */
+    double lin[N], kept[N];
+    for (int i = 0; i < N; i++) lin[i] = kept[i] = 3.0 * i + sin(i);
+    dtw_warp_floor_rate(lin, N, 0.5);
+    for (int i = 0; i < N; i++) assert_true(lin[i] == kept[i]);
     assert_int_equal(dtw_z_transform(w, N, z, &d), 0);
     dtw_z_inverse(z, N, back);
     for (int i = 0; i < N; i++) assert_true(fabs(back[i] - w[i]) < 1e-11);
