@@ -16,7 +16,10 @@
  * Bandai-Namco walks reach 26.  Hinges (elbow, knee) get +-12 degrees of sideways play: the
  * captured Bandai-Namco walks reach 8.6 degrees against the hinge axis that a
  * standing reference pose defines.  Stiffness is the regulariser weight in cm per radian: how many
- * centimetres of target error one radian of that joint's change is worth. */
+ * centimetres of target error one radian of that joint's change is worth.  The arm's is 2: at 0.5
+ * an arm following a target along its approach could swap a straight elbow for a bent one between
+ * two frames (21 frames turning a joint more than 30 degrees over the example and benchmark plans,
+ * 8 at 2, the hands' median error 0.006 cm then 0.05). */
 static const ik_limit limit_table[] = {
     /* name          twist        flex          side         stiff hinge */
     {"Hips",        -30,  30,   -30,  30,    -20,  20,    8.0, 0},
@@ -26,10 +29,10 @@ static const ik_limit limit_table[] = {
     {"Head",        -35,  35,   -35,  35,    -20,  20,    1.0, 0},
     {"Shoulder_L",  -10,  10,   -15,  20,    -10,  25,    4.0, 0},
     {"Shoulder_R",  -10,  10,   -15,  20,    -10,  25,    4.0, 0},
-    {"UpperArm_L",  -80,  80,   -50, 170,    -30, 150,    0.5, 0},
-    {"UpperArm_R",  -80,  80,   -50, 170,    -30, 150,    0.5, 0},
-    {"LowerArm_L",  -80,  80,     0, 150,    -12,  12,    0.5, 1},
-    {"LowerArm_R",  -80,  80,     0, 150,    -12,  12,    0.5, 1},
+    {"UpperArm_L",  -80,  80,   -50, 170,    -30, 150,    2.0, 0},
+    {"UpperArm_R",  -80,  80,   -50, 170,    -30, 150,    2.0, 0},
+    {"LowerArm_L",  -80,  80,     0, 150,    -12,  12,    2.0, 1},
+    {"LowerArm_R",  -80,  80,     0, 150,    -12,  12,    2.0, 1},
     {"Hand_L",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
     {"Hand_R",      -20,  20,   -70,  70,    -25,  30,    1.0, 0},
     {"UpperLeg_L",  -40,  40,   -30, 120,    -20,  45,    1.0, 0},
@@ -672,6 +675,7 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
 
 #define IK_EDIT_CARRY 0.8
 #define IK_EDIT_RETRY_CM 0.5
+#define IK_EDIT_RETRY_SHARE 0.25
 
 /* Solves the pose again with the chain starting from start (joint-indexed)
  * and keeps that solution when it comes nearer the targets than *r by more
@@ -798,15 +802,18 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
         /* retries where a target has its full weight (blends need not land exactly) while it is missed:
          * the carried edit can hold the solver short of a target the unedited pose leads to (a different
          * branch), and the unedited pose itself can lead into a dead end (an arm captured in an odd pose),
-         * so the frame is solved afresh from it, then from the reference stance's chain */
+         * so the frame is solved afresh from it, then from the reference stance's chain; a fresh solution
+         * is another branch, so it is kept only when it comes nearer by IK_EDIT_RETRY_SHARE of the miss
+         * (a target still out of reach on the way in: a few centimetres were not worth the trunk
+         * swinging round between two frames) */
         double tol = opt ? opt->tolerance_cm : 0.05;
         quat ref[SKEL_MAX_JOINTS];
         for (int k = 0; k < chain.njoints; k++) ref[chain.joints[k]] = rig->joints[chain.joints[k]].ref;
         const quat *starts[2] = {same_chain ? prev_in : NULL, ref};
         for (int t = 0; t < 2; t++) {
             if (!full || !starts[t] || r.position_error <= fmax(IK_EDIT_RETRY_CM, tol)) continue;
-            if (solve_from(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, starts[t], t ? IK_EDIT_RETRY_CM : 0,
-                           &r, d)) {
+            double margin = fmax(IK_EDIT_RETRY_CM, IK_EDIT_RETRY_SHARE * r.position_error);
+            if (solve_from(rig, &chain, targets, nt, opt, motion_trans(m, f), rot, starts[t], margin, &r, d)) {
                 free(prev_in);
                 return diag_error(d, NULL, 0, 0, "ik: solving frame %d failed", f);
             }
