@@ -59,7 +59,8 @@ static void result_free(result *r)
 }
 
 /* No joint of the motion beyond its range (ik.h's table, relative to the
- * model's standing pose, as synthesis limits it). */
+ * model's standing pose, as synthesis limits it); synth_json checks it, and
+ * that no joint pops, on every plan these tests make. */
 static void assert_within_limits(const result *r)
 {
     diag_sink d;
@@ -83,6 +84,21 @@ static void assert_within_limits(const result *r)
     diag_sink_free(&d);
 }
 
+/* The largest turn of a joint's local rotation between two frames, degrees:
+ * more than 30 (900 degrees per second at 30 fps) is a pop, a joint decoded or
+ * edited into another branch from one frame to the next. */
+static double largest_frame_turn(const result *r, int *at_frame, int *at_joint)
+{
+    double worst = 0;
+    for (int f = 1; f < r->mo.nframes; f++)
+        for (int j = 1; j < r->skel.njoints; j++) {
+            double c = fabs(quat_dot(motion_rot(&r->mo, f - 1)[j], motion_rot(&r->mo, f)[j]));
+            double a = 2 * acos(fmin(1.0, c)) / GEOM_DEG;
+            if (a > worst) worst = a, *at_frame = f, *at_joint = j;
+        }
+    return worst;
+}
+
 static void synth_json(const char *json, result *r)
 {
     diag_sink d;
@@ -102,6 +118,9 @@ static void synth_json(const char *json, result *r)
     assert_int_equal(bvh_read_file(bvh, &r->skel, &r->mo, &d), 0);
     assert_int_equal(sidecar_read_file(js, &r->sc, &d), 0);
     assert_within_limits(r);
+    int pf = 0, pj = 0;
+    double turn = largest_frame_turn(r, &pf, &pj);
+    if (turn > 30.0) fail_msg("%s turns %.1f degrees into frame %d", r->skel.joints[pj].name, turn, pf);
     diag_sink_free(&d);
     motion_free(&mo);
     sidecar_free(&sc);
