@@ -433,9 +433,8 @@ static void plan_hand(const hand_keys *hk, vec3 fallback, hand_plan *hp)
  * contact (C) and end_contact (E), and back to the captured motion.  The
  * way in spans the reach from its first frame (or, where the track still
  * leads the hand then, as for an object carried, goes straight on from
- * there), the way out
- * blend_out frames of the retrieve: the farther the IK takes the hand from
- * the captured reach, the more time it gets to get there. */
+ * there), the way out blend_out frames of the retrieve: the farther the IK
+ * takes the hand from the captured reach, the more time it gets to get there. */
 static int hand_track(synth_ctx *c, int side, const hand_plan *hp, int reach_first, int S, int C, int E,
                       int from_held, int blend_out)
 {

@@ -1102,6 +1102,17 @@ static void apply_variant(synth_ctx *c, int prim, int n, prim_variant variant)
 
 static ik_rig *limits_rig(synth_ctx *c);
 
+/* Every joint of nframes poses (local rotations, nj each) into its range
+ * (ik_clamp_pose); nothing to do for a model without a standing pose. */
+static int clamp_into_limits(synth_ctx *c, quat *rot, int nframes)
+{
+    if (!c->has_stand) return 0;
+    ik_rig *rig = limits_rig(c);
+    if (!rig) return -1;
+    for (int k = 0; k < nframes; k++) ik_clamp_pose(rig, rot + (size_t)k * c->nj);
+    return 0;
+}
+
 static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant variant, int *first, int *labels)
 {
     const model_primitive *p = &c->m->prims[prim];
@@ -1112,11 +1123,7 @@ static int append_prim(synth_ctx *c, int prim, const double *x, prim_variant var
     apply_variant(c, prim, n, variant);
     /* what the model decodes beyond a joint's range (its Gaussians reach past
      * the captured poses) is brought inside before anything builds on it */
-    if (c->has_stand) {
-        ik_rig *rig = limits_rig(c);
-        if (!rig) return -1;
-        for (int k = 0; k < n; k++) ik_clamp_pose(rig, motion_rot(&c->tmp, k));
-    }
+    if (clamp_into_limits(c, c->tmp.rot, n)) return -1;
     int nj = c->nj, root = c->root;
     double th = c->heading;
     quat qy = quat_from_axis_angle(vec3_make(0, 1, 0), th);
@@ -2460,18 +2467,6 @@ static int lock_feet(synth_ctx *c)
     return rc;
 }
 
-/* No joint ends beyond its range: IK keeps the joints it moves inside, and
- * this brings in what the other edits leave out (a foot keeping its global
- * rotation while the leg under it turns, blends between in-range poses). */
-static int keep_in_limits(synth_ctx *c)
-{
-    if (!c->has_stand || c->out.n == 0) return 0;
-    ik_rig *rig = limits_rig(c);
-    if (!rig) return -1;
-    for (int f = 0; f < c->out.n; f++) ik_clamp_pose(rig, out_rot(c, f));
-    return 0;
-}
-
 /* Events at the frames of their labels. */
 static int place_events(synth_ctx *c, action_run *ar)
 {
@@ -2533,7 +2528,10 @@ int synth_plan(const motion_model *m, const char *model_file, ir_plan *plan, con
     }
     if (!rc && c.out.n == 0) rc = synth_ensure_pose(&c);
     if (!rc) rc = lock_feet(&c);
-    if (!rc) rc = keep_in_limits(&c);
+    /* foot locking turns legs under feet that keep their global rotations,
+     * and seams blend between poses: what that takes beyond a range is brought
+     * in before the tracks' IK, which moves joints only within their ranges */
+    if (!rc) rc = clamp_into_limits(&c, c.out.rot, c.out.n);
     if (!rc) rc = compose_apply(&c);
     if (!rc) rc = measure_constraints(&c, sc, plan);
     if (!rc && motion_init(out, c.out.n, c.nj, m->fps)) rc = diag_error(d, NULL, 0, 0, "out of memory");
