@@ -27,18 +27,7 @@ static const char usage[] =
 static int add_limits(meval_report *r, const char *file, const skeleton *s, const motion *m, const char *ref_path,
                       const motion_model *model, const char *model_path, diag_sink *d)
 {
-    if (!ref_path && model) {
-        motion rm;
-        if (motion_init(&rm, 1, model->skel.njoints, model->fps)) return diag_error(d, model_path, 0, 0, "out of memory");
-        model_decoder *dec = model_decoder_create(model, d);
-        int rc = dec ? 0 : -1;
-        if (!rc && model_standing_pose(model, dec, motion_trans(&rm, 0), motion_rot(&rm, 0)))
-            rc = diag_error(d, model_path, 0, 0, "the model has no start primitive to take a standing pose from");
-        if (!rc) rc = meval_limits(r, s, m, model_path, &model->skel, &rm, d);
-        model_decoder_destroy(dec);
-        motion_free(&rm);
-        return rc;
-    }
+    if (!ref_path && model) return meval_model_limits(r, model, model_path, s, m, d);
     if (ref_path) {
         skeleton rs;
         motion rm;

@@ -168,9 +168,8 @@ int ik_rig_init(ik_rig *rig, const skeleton *s, const vec3 *ref_trans, const qua
     return 0;
 }
 
-double ik_clamp_pose(const ik_rig *rig, quat *rot)
+void ik_clamp_pose(const ik_rig *rig, quat *rot)
 {
-    double worst = 0;
     for (int j = 0; j < rig->skel->njoints; j++) {
         const ik_joint *jt = &rig->joints[j];
         if (!jt->limited || fabs(quat_dot(jt->ref, quat_normalize(rot[j]))) >= jt->inside_cos) continue;
@@ -180,7 +179,6 @@ double ik_clamp_pose(const ik_rig *rig, quat *rot)
         for (int k = 0; k < 3; k++) {
             double to = fmin(fmax(v[k], jt->lo[k]), jt->hi[k]);
             if (to == v[k]) continue;
-            worst = fmax(worst, fabs(to - v[k]));
             v[k] = to;
             moved = 1;
         }
@@ -190,7 +188,6 @@ double ik_clamp_pose(const ik_rig *rig, quat *rot)
             rot[jt->spill_to] = quat_normalize(quat_mul(quat_mul(quat_conj(q), rot[j]), rot[jt->spill_to]));
         rot[j] = q;
     }
-    return worst;
 }
 
 void ik_rig_free(ik_rig *rig)
@@ -199,9 +196,6 @@ void ik_rig_free(ik_rig *rig)
     memset(rig, 0, sizeof *rig);
 }
 
-/* Swing-twist: q_ref^-1 q = swing * twist, the twist about the bone (axis 0)
- * and the swing a rotation vector across it (axes 1 and 2); or the rotation
- * vector of q_ref^-1 q on the three axes. */
 /* How far coordinates lie outside a joint's range (summed over the axes). */
 static double box_excess(const ik_joint *jt, vec3 c)
 {
@@ -210,6 +204,9 @@ static double box_excess(const ik_joint *jt, vec3 c)
     return e;
 }
 
+/* Swing-twist: q_ref^-1 q = swing * twist, the twist about the bone (axis 0)
+ * and the swing a rotation vector across it (axes 1 and 2); or the rotation
+ * vector of q_ref^-1 q on the three axes. */
 vec3 ik_joint_coords(const ik_rig *rig, int j, quat local)
 {
     const ik_joint *jt = &rig->joints[j];
@@ -327,6 +324,14 @@ typedef struct {
 
 static double weight_or(double w, double fallback) { return w > 0 ? w : fallback; }
 
+/* The share of a target's weights in force: its blend window's weight (ik_target.fade), 1 outside one. */
+static double target_pull(const ik_target *t) { return t->fade > 0 ? t->fade : 1.0; }
+
+/* A target's weights in force, cm per cm or per radian (ik_target: 0 selects 1, 20, 20). */
+static double position_weight(const ik_target *t) { return weight_or(t->position_weight, 1.0) * target_pull(t); }
+static double orientation_weight(const ik_target *t) { return weight_or(t->orientation_weight, 20.0) * target_pull(t); }
+static double aim_weight(const ik_target *t) { return weight_or(t->aim_weight, 20.0) * target_pull(t); }
+
 static int target_residual_count(const ik_target *t)
 {
     return 3 * ((t->has_position != 0) + (t->has_orientation != 0) + (t->has_aim != 0));
@@ -380,7 +385,7 @@ static int ik_residuals(void *user, const double *const *params, double *r, doub
         const ik_target *t = &pr->targets[ti];
         vec3 pe = pr->gpos[t->joint];
         if (t->has_position) {
-            double w = weight_or(t->position_weight, 1.0);
+            double w = position_weight(t);
             vec3 e = vec3_scale(vec3_sub(pe, t->position), w);
             r[row] = e.x, r[row + 1] = e.y, r[row + 2] = e.z;
             if (J)
@@ -393,7 +398,7 @@ static int ik_residuals(void *user, const double *const *params, double *r, doub
             row += 3;
         }
         if (t->has_orientation) {
-            double w = weight_or(t->orientation_weight, 20.0);
+            double w = orientation_weight(t);
             quat q = orientation_error(pr, t);
             vec3 qv = vec3_make(q.x, q.y, q.z);
             r[row] = 2 * w * q.x, r[row + 1] = 2 * w * q.y, r[row + 2] = 2 * w * q.z;
@@ -408,7 +413,7 @@ static int ik_residuals(void *user, const double *const *params, double *r, doub
             row += 3;
         }
         if (t->has_aim) {
-            double w = weight_or(t->aim_weight, 20.0);
+            double w = aim_weight(t);
             vec3 axis = quat_rotate(pr->grot[t->joint], vec3_norm(t->aim_axis));
             vec3 to = vec3_sub(t->aim_point, pe);
             double len = vec3_len(to);
@@ -474,20 +479,20 @@ static double targets_error(const ik_target *targets, int ntargets, const vec3 *
         if (tg->has_position) {
             double e = vec3_dist(pe, tg->position);
             rep->position_error = fmax(rep->position_error, e);
-            worst = fmax(worst, e * weight_or(tg->position_weight, 1.0));
+            worst = fmax(worst, e * position_weight(tg));
         }
         if (tg->has_orientation) {
             quat q = quat_mul(grot[tg->joint], quat_conj(quat_normalize(tg->orientation)));
             double e = 2 * atan2(sqrt(q.x * q.x + q.y * q.y + q.z * q.z), fabs(q.w));
             rep->orientation_error = fmax(rep->orientation_error, e);
-            worst = fmax(worst, e * weight_or(tg->orientation_weight, 20.0));
+            worst = fmax(worst, e * orientation_weight(tg));
         }
         if (tg->has_aim) {
             vec3 axis = quat_rotate(grot[tg->joint], vec3_norm(tg->aim_axis));
             vec3 u = vec3_norm(vec3_sub(tg->aim_point, pe));
             double e = atan2(vec3_len(vec3_cross(axis, u)), vec3_dot(axis, u));
             rep->aim_error = fmax(rep->aim_error, e);
-            worst = fmax(worst, e * weight_or(tg->aim_weight, 20.0));
+            worst = fmax(worst, e * aim_weight(tg));
         }
     }
     return worst;
@@ -503,6 +508,12 @@ static int is_ancestor_or_self(const skeleton *s, int a, int j)
     for (; j >= 0; j = s->joints[j].parent)
         if (j == a) return 1;
     return 0;
+}
+
+/* Does turning joint j move the target (j on its effector's chain, at or below its top)? */
+static int moves_target(const skeleton *s, int j, const ik_target *t)
+{
+    return is_ancestor_or_self(s, j, t->joint) && is_ancestor_or_self(s, t->top, j);
 }
 
 static int validate(const ik_rig *rig, const ik_chain *chain, const ik_target *targets, int ntargets, diag_sink *d)
@@ -571,8 +582,7 @@ int ik_solve_pose(const ik_rig *rig, const ik_chain *chain, const ik_target *tar
             hi[3 * k + i] = fmax(jt->hi[i], ci);
         }
         for (int t = 0; t < ntargets; t++)
-            pr->moves[t][k] = (unsigned char)(is_ancestor_or_self(s, j, targets[t].joint) &&
-                                              is_ancestor_or_self(s, targets[t].top, j));
+            pr->moves[t][k] = (unsigned char)moves_target(s, j, &targets[t]);
     }
     int nres = 3 * n;
     for (int t = 0; t < ntargets; t++) nres += target_residual_count(&targets[t]);
@@ -651,13 +661,10 @@ ik_target ik_blend_target(const ik_target *target, double w, const vec3 *gpos, c
 {
     ik_target t = *target;
     if (w >= 1) return t;
-    /* the pull fades with the weight too: a target on its way out no longer
-     * holds the effector against what the rest of the edit does to the body
-     * (a hand let go rides with a chest the other arm's reach bends), so the
-     * frame after the window has nothing to jump from */
-    t.position_weight = w * weight_or(t.position_weight, 1.0);
-    t.orientation_weight = w * weight_or(t.orientation_weight, 20.0);
-    t.aim_weight = w * weight_or(t.aim_weight, 20.0);
+    /* the pull fades with the weight too (target_pull): a target on its way
+     * out no longer holds the effector against what the rest of the edit does
+     * to the body (a hand let go rides with a chest the other arm's reach
+     * bends), so the frame after the window has nothing to jump from */
     t.fade = w;
     vec3 p = gpos[t.joint];
     if (t.has_position) t.position = vec3_lerp(p, t.position, w);
@@ -773,8 +780,7 @@ int ik_edit_frames(const ik_rig *rig, motion *m, int first, int last, ik_frame_t
             delta[k] = quat_mul(quat_conj(prev_in[j]), motion_rot(m, f - 1)[j]);
             carry[k] = 0;
             for (int t = 0; t < nt; t++)
-                if (is_ancestor_or_self(rig->skel, j, targets[t].joint) && is_ancestor_or_self(rig->skel, targets[t].top, j))
-                    carry[k] = fmax(carry[k], targets[t].fade > 0 ? targets[t].fade : 1.0);
+                if (moves_target(rig->skel, j, &targets[t])) carry[k] = fmax(carry[k], target_pull(&targets[t]));
             carry[k] *= IK_EDIT_CARRY;
         }
         memcpy(prev_in, rot, sizeof(quat) * (size_t)m->njoints);

@@ -101,9 +101,8 @@ quat ik_joint_rotation(const ik_rig *rig, int j, vec3 coords);
  * range: each coordinate beyond a bound is set to the bound.  What a trunk
  * joint (Spine, Chest, Neck) bends beyond its range passes on to the joint
  * above it, so the trunk's upper end keeps its orientation where the next
- * joint's range allows (a bend to the floor spreads over the spine).  Returns
- * the largest excess found, radians (0: the pose was inside). */
-double ik_clamp_pose(const ik_rig *rig, quat *rot);
+ * joint's range allows (a bend to the floor spreads over the spine). */
+void ik_clamp_pose(const ik_rig *rig, quat *rot);
 
 /* The free joints of an IK problem, in any order. */
 typedef struct {
@@ -140,7 +139,7 @@ typedef struct {
     vec3 aim_axis;        /* unit direction in the joint's local frame ... */
     vec3 aim_point;       /* ... that should point at this global point */
     double position_weight, orientation_weight, aim_weight;
-    double fade;          /* a blend window's weight the weights were scaled by (ik_blend_target); 0: none (1) */
+    double fade;          /* a blend window's weight (ik_blend_target): the share of the weights in force; 0: all */
     int top;
 } ik_target;
 

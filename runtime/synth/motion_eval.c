@@ -392,6 +392,21 @@ int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char
     return 0;
 }
 
+int meval_model_limits(meval_report *r, const motion_model *model, const char *model_file, const skeleton *s,
+                       const motion *m, diag_sink *d)
+{
+    motion stand;
+    if (motion_init(&stand, 1, model->skel.njoints, model->fps)) return diag_error(d, model_file, 0, 0, "out of memory");
+    model_decoder *dec = model_decoder_create(model, d);
+    int rc = dec ? 0 : -1;
+    if (!rc && model_standing_pose(model, dec, motion_trans(&stand, 0), motion_rot(&stand, 0)))
+        rc = diag_error(d, model_file, 0, 0, "the model has no start primitive to take a standing pose from");
+    if (!rc) rc = meval_limits(r, s, m, model_file, &model->skel, &stand, d);
+    model_decoder_destroy(dec);
+    motion_free(&stand);
+    return rc;
+}
+
 void meval_free(meval_report *r)
 {
     free(r->seams);

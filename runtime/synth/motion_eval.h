@@ -138,6 +138,12 @@ void meval_free(meval_report *r);
 int meval_limits(meval_report *r, const skeleton *s, const motion *m, const char *ref_file, const skeleton *ref_s,
                  const motion *ref_m, diag_sink *d);
 
+/* meval_limits against the model's standing pose (model_standing_pose), the
+ * reference synthesis limits its IK by.  -1 with a diagnostic naming
+ * model_file for a model without a start primitive. */
+int meval_model_limits(meval_report *r, const motion_model *model, const char *model_file, const skeleton *s,
+                       const motion *m, diag_sink *d);
+
 /* Seams judged against the model's own accelerations: for each join, the
  * largest frame acceleration the two adjoining captured primitives show when
  * decoded from the model (each GMM component's mean and MEVAL_MODEL_SAMPLES

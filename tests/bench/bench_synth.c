@@ -60,14 +60,6 @@ int main(void)
         printf("bench_synth: no plans in examples/ir\n");
         return 1;
     }
-    model_decoder *dec = model_decoder_create(&m, &d);
-    motion stand;
-    if (!dec || motion_init(&stand, 1, m.skel.njoints, m.fps) ||
-        model_standing_pose(&m, dec, motion_trans(&stand, 0), motion_rot(&stand, 0))) {
-        printf("bench_synth: the model has no standing pose\n");
-        return 1;
-    }
-    model_decoder_destroy(dec);
     double hand[256];
     int nhand = 0, limit_frames = 0, seams = 0, seams_above = 0;
     double worst_seam = 0;
@@ -112,7 +104,7 @@ int main(void)
         double slide = NAN;
         if (!meval_run(name, &m.skel, &mo, &sc, &r, NULL)) {
             slide = r.slide_cm_s;
-            if (!meval_limits(&r, &m.skel, &mo, model_path, &m.skel, &stand, NULL)) limit_frames += r.limit_frames;
+            if (!meval_model_limits(&r, &m, model_path, &m.skel, &mo, NULL)) limit_frames += r.limit_frames;
             if (!meval_model_seams(&r, &m, model_path, &m.skel, &sc, NULL)) {
                 seams += r.nseams;
                 seams_above += r.seams_above_model;
@@ -152,7 +144,6 @@ int main(void)
     printf("joint limits: %d of %ld frames with a joint beyond its limit (goal 0)\n", limit_frames, frames);
     printf("seams above the model's own accelerations: %d of %d, worst %.2f x (goal 0)\n", seams_above, seams,
            worst_seam);
-    motion_free(&stand);
     model_free(&m);
     diag_sink_free(&d);
     return 0;

@@ -65,22 +65,15 @@ static void assert_within_limits(const result *r)
 {
     diag_sink d;
     diag_sink_init(&d);
-    model_decoder *dec = model_decoder_create(&model, &d);
-    assert_non_null(dec);
-    motion stand;
-    assert_int_equal(motion_init(&stand, 1, model.skel.njoints, model.fps), 0);
-    assert_int_equal(model_standing_pose(&model, dec, motion_trans(&stand, 0), motion_rot(&stand, 0)), 0);
     meval_report rep;
     memset(&rep, 0, sizeof rep);
-    assert_int_equal(meval_limits(&rep, &r->skel, &r->mo, "standing pose", &model.skel, &stand, &d), 0);
+    assert_int_equal(meval_model_limits(&rep, &model, model_file, &r->skel, &r->mo, &d), 0);
     for (int i = 0; i < rep.nlimits; i++)
         if (rep.limits[i].frames)
             printf("  %s beyond its range on %d frames, by %.1f deg at frame %d\n", rep.limits[i].name,
                    rep.limits[i].frames, rep.limits[i].worst_deg, rep.limits[i].worst_frame);
     assert_int_equal(rep.limit_frames, 0);
     meval_free(&rep);
-    motion_free(&stand);
-    model_decoder_destroy(dec);
     diag_sink_free(&d);
 }
 

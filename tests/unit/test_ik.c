@@ -79,13 +79,15 @@ static void test_clamp_pose(void **state)
     assert_false(fx.rig.joints[hips].limited); /* the hips carry the body */
     quat rot[SKEL_MAX_JOINTS];
     memcpy(rot, motion_rot(&fx.m, 0), sizeof(quat) * (size_t)fx.s.njoints);
-    assert_true(ik_clamp_pose(&fx.rig, rot) < 1 * GEOM_DEG); /* the stance is inside */
+    quat stance[SKEL_MAX_JOINTS];
+    memcpy(stance, rot, sizeof(quat) * (size_t)fx.s.njoints);
+    ik_clamp_pose(&fx.rig, rot); /* the stance is inside: nothing moves */
+    for (int j = 0; j < fx.s.njoints; j++) assert_true(fabs(quat_dot(stance[j], rot[j])) > 1 - 1e-12);
     double over = 15 * GEOM_DEG;
     rot[spine] = ik_joint_rotation(&fx.rig, spine, vec3_make(0, js->hi[1] + over, 0));
     rot[elbow] = ik_joint_rotation(&fx.rig, elbow, vec3_make(je->hi[0] + 2 * over, 0.5, 0));
     quat chest_global = quat_mul(rot[spine], rot[chest]);
-    double excess = ik_clamp_pose(&fx.rig, rot);
-    assert_true(fabs(excess - 2 * over) < 1e-6);
+    ik_clamp_pose(&fx.rig, rot);
     vec3 cs = ik_joint_coords(&fx.rig, spine, rot[spine]), ce = ik_joint_coords(&fx.rig, elbow, rot[elbow]);
     assert_true(fabs(cs.y - js->hi[1]) < 1e-9);
     assert_true(fabs(ce.x - je->hi[0]) < 1e-9 && fabs(ce.y - 0.5) < 1e-9);
@@ -136,7 +138,7 @@ static void test_blend_target_turns_the_gaze(void **state)
         double angle = acos(fmax(-1, fmin(1, vec3_dot(vec3_norm(to), fx.rig.forward))));
         assert_true(fabs(angle - w * GEOM_PI) < 1e-6);
         assert_true(fabs(vec3_len(to) - 100) < 1e-6);
-        assert_true(fabs(b.aim_weight - 20 * w) < 1e-12);
+        assert_true(b.fade == w && b.aim_weight == t.aim_weight);
     }
     test_rig_unload(&fx);
 }
